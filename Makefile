@@ -1,0 +1,37 @@
+# vbi-mc: `make campaign` runs the default study, `make test` checks everything.
+PYTHON ?= python3
+VENV   ?= .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+CAMPAIGN ?= campaigns/default.toml
+
+.PHONY: all venv test lint campaign report bench clean
+
+all: test
+
+# The virtual environment is rebuilt whenever pyproject.toml changes.
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	touch $(STAMP)
+
+venv: $(STAMP)
+
+lint: $(STAMP)
+	$(BIN)/ruff check vbi_mc tests
+
+test: lint
+	$(BIN)/python -m pytest -q
+
+campaign: $(STAMP)
+	$(BIN)/vbi-mc run $(CAMPAIGN)
+
+report: $(STAMP)
+	$(BIN)/vbi-mc report --latest
+
+bench: $(STAMP)
+	$(BIN)/python tests/bench.py
+
+clean:
+	rm -rf $(VENV) results .pytest_cache .ruff_cache

@@ -1,0 +1,98 @@
+"""The ``vbi-mc`` command.
+
+User mistakes (a bad value, a missing file) print one line ``vbi-mc: error: …`` and exit with
+status 2; anything else is a bug and keeps its traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import numpy as np
+
+from . import bridges, trains
+from .solver import MODELS, Passage, simulate
+
+
+class UserError(Exception):
+    """A mistake in the user's input, reported in one line."""
+
+
+def _bridge(name):
+    if name not in bridges.BUILT_IN:
+        raise UserError(f"bridge {name!r} is unknown: allowed {', '.join(bridges.BUILT_IN)}")
+    return bridges.BUILT_IN[name]()
+
+
+def _train(spec):
+    """A train from 'ktx:15', 'ktx:18:paper', 'hslm:A4' or a TOML file."""
+    kind, _, rest = spec.partition(":")
+    if kind == "ktx":
+        parts = rest.split(":") if rest else []
+        n = int(parts[0]) if parts and parts[0] else 18
+        return trains.ktx(n, parts[1] if len(parts) > 1 else "masses")
+    if kind == "hslm":
+        return trains.hslm(rest or "A1")
+    if spec.endswith(".toml"):
+        return trains.from_toml(spec)
+    raise UserError(f"train {spec!r} is unknown: use ktx[:N[:paper]], hslm:A1..A10 or a "
+                    "TOML file")
+
+
+def cmd_modes(args):
+    bridge = _bridge(args.bridge)
+    m = bridge.modes(args.n)
+    print(f"{bridge!r}")
+    print(m.to_frame().to_string(index=False, float_format=lambda v: f"{v:.3f}"))
+
+
+def cmd_passage(args):
+    bridge = _bridge(args.bridge)
+    train = _train(args.train)
+    res = simulate(bridge, Passage(train, args.speed, track=args.track,
+                                   direction=args.direction), model=args.model, dt=args.dt)
+    rows = []
+    for label in bridge.points:
+        rows.append((label, np.abs(res.deflection(label)).max(), np.abs(res.torsion(label)).max(),
+                     np.abs(res.acceleration(label)).max()))
+    print(f"{train!r} at {args.speed:g} km/h, model {args.model}, dt {args.dt:g} s")
+    print(f"{'point':>5} {'max |v| (mm)':>13} {'max |phi| (rad)':>16} {'max |a| (m/s2)':>15}")
+    for label, v, phi, a in rows:
+        print(f"{label:>5} {v * 1e3:13.4f} {phi:16.3e} {a:15.3f}")
+
+
+def build_parser():
+    parser = argparse.ArgumentParser(prog="vbi-mc", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("modes", help="natural frequencies of a built-in bridge")
+    p.add_argument("bridge", nargs="?", default="song_choi_3span")
+    p.add_argument("-n", type=int, default=10, help="number of modes")
+    p.set_defaults(func=cmd_modes)
+
+    p = sub.add_parser("passage", help="peak responses of one passage on smooth track")
+    p.add_argument("--bridge", default="song_choi_3span")
+    p.add_argument("--train", default="ktx:15", help="ktx[:N[:paper]], hslm:A1..A10 or TOML")
+    p.add_argument("--speed", type=float, default=300.0, help="km/h")
+    p.add_argument("--model", choices=MODELS, default="3d")
+    p.add_argument("--track", type=int, default=0)
+    p.add_argument("--direction", type=int, default=1)
+    p.add_argument("--dt", type=float, default=1e-3, help="s")
+    p.set_defaults(func=cmd_passage)
+    return parser
+
+
+def main(argv=None):
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        args.func(args)
+    except (UserError, ValueError) as exc:
+        print(f"vbi-mc: error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
