@@ -381,13 +381,23 @@ class Bridge:
         return flex
 
     # ----------------------------------------------------------------------------- geometry
-    def locate(self, x):
+    def locate(self, x, direction=1):
         """Element index and local coordinate ξ of positions x (vectorised, clipped to the deck).
 
-        At an interior node the element to the right is returned.
+        At an interior node the element ahead of a load moving in ``direction`` (+1 or -1,
+        scalar or array broadcast against x) is returned: the curvature of Hermite elements
+        jumps at nodes, and choosing by the direction of travel keeps mirrored passages mirrored.
         """
         x = np.asarray(x, dtype=float)
-        e = np.clip(np.searchsorted(self.nodes, x, side="right") - 1, 0, self.n_elements - 1)
+        # positions within round-off of a node are put on it, so that the choice of element
+        # does not depend on the last bit of x
+        near = np.clip(np.searchsorted(self.nodes, x), 1, self.nodes.size - 1)
+        lo, hi = self.nodes[near - 1], self.nodes[near]
+        x = np.where(np.abs(x - lo) < 1e-9, lo, np.where(np.abs(x - hi) < 1e-9, hi, x))
+        ahead = np.searchsorted(self.nodes, x, side="right") - 1
+        behind = np.searchsorted(self.nodes, x, side="left") - 1
+        e = np.where(np.asarray(direction) > 0, ahead, behind)
+        e = np.clip(e, 0, self.n_elements - 1)
         xi = (x - self.nodes[e]) / self.element_lengths[e]
         return e, np.clip(xi, 0.0, 1.0)
 

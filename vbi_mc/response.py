@@ -123,6 +123,11 @@ class Response:
         return self._squeeze(self._need_vehicle()["z"])
 
     @property
+    def vehicle_accelerations(self):
+        """Vehicle DOF accelerations, m/s² or rad/s²: (n_t, n_dof[, B])."""
+        return self._squeeze(self._need_vehicle()["z_acc"])
+
+    @property
     def vehicle_labels(self):
         return list(self._need_vehicle()["labels"])
 
@@ -163,3 +168,33 @@ class Response:
     def __repr__(self):
         return (f"Response(model={self.model!r}, steps={self.t.size}, t={self.t[0]:.3f}.."
                 f"{self.t[-1]:.3f} s, batch={self.batch})")
+
+
+class VehicleResponse:
+    """Histories of a train on rigid track (see `vbi_mc.solver.simulate_rigid_track`).
+
+    Attributes
+    ----------
+    t : ndarray (n_t,)
+    dofs : ndarray (n_t, n_dof)
+        Vehicle DOFs from static equilibrium, m or rad.
+    dof_acc : ndarray (n_t, n_dof)
+    contact_force : ndarray (n_t, n_axles)
+        Wheel-rail force, N.
+    static_dofs : ndarray (n_dof,)
+        The static equilibrium under gravity, m or rad.
+    """
+
+    def __init__(self, t, dofs, dof_acc, contact_force, body_rows, labels, static_dofs):
+        self.t = t
+        self.dofs = dofs
+        self.dof_acc = dof_acc
+        self.contact_force = contact_force
+        self.static_dofs = static_dofs
+        self._body_rows = body_rows
+        self.labels = list(labels)
+
+    @property
+    def body_acceleration(self):
+        """Vertical acceleration of each car body's centre of gravity, m/s² (n_t, n_bodies)."""
+        return self.dof_acc @ self._body_rows.T
