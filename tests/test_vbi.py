@@ -208,6 +208,29 @@ def test_on_a_nearly_rigid_bridge_the_vehicle_sees_rigid_track():
     assert np.abs(res.body_acceleration - acc).max() < 1e-3 * np.abs(acc).max()
 
 
+def test_mirrored_passage_over_mirrored_profile_mirrors_the_response():
+    bridge = vm.bridges.song_choi_3span()
+    train = vm.trains.ktx(15)
+    amps, waves, phases = [1e-3, 4e-4], [2 * math.pi / 11.0, 2 * math.pi / 2.7], [0.4, 2.0]
+    fwd = vm.TrackProfile.from_harmonics(amps, waves, phases, (-560.0, 140.0), dx=0.05)
+    # r(L - x) = Σ a cos(Ω(L - x) + φ) = Σ a cos(Ω x − ΩL − φ)
+    length = bridge.length
+    back = vm.TrackProfile.from_harmonics(
+        amps, waves, [-(w * length + p) for w, p in zip(waves, phases, strict=True)],
+        (-65.0, 635.0), dx=0.05)
+    a = vm.simulate(bridge, vm.Passage(train, 270.0, track=0), model="3d", duration=1.2,
+                    profiles=[fwd, None])
+    b = vm.simulate(bridge, vm.Passage(train, 270.0, track=1, direction=-1), model="3d",
+                    duration=1.2, profiles=[None, back])
+    scale = np.abs(a.deflection("A")).max()
+    np.testing.assert_allclose(a.deflection("A"), b.deflection("C"), atol=1e-7 * scale)
+    np.testing.assert_allclose(a.torsion("B"), -b.torsion("B"),
+                               atol=1e-7 * np.abs(a.torsion("B")).max())
+    # the two profile grids are aligned differently; where the run-in ramp starts, r‴ has a step
+    # that each grid samples at a different point: 0.04 N on 160 kN, hence 1e-6
+    np.testing.assert_allclose(a.contact_force, b.contact_force, rtol=1e-6)
+
+
 def test_irregularity_drives_the_vehicle_and_contact_forces_are_reported():
     bridge = vm.bridges.song_choi_3span()
     train = vm.trains.ktx(15)

@@ -49,7 +49,7 @@ import scipy.linalg
 from . import elements
 from .bridge import Bridge
 from .response import Response
-from .track import TrackProfile
+from .track import TrackProfile, hermite_interpolate
 from .units import G
 from .vehicles import Train
 
@@ -179,16 +179,44 @@ def profile_range(bridge, passage, dt=1e-3, duration=None, approach_length=None,
     return float(x.min()), float(x.max())
 
 
+def _smoothstep(u, scale):
+    """0 → 1 ramp 10u³ − 15u⁴ + 6u⁵ on 0 <= u <= 1 and its first three x-derivatives.
+
+    The ramp and its first two derivatives vanish at both ends, so the windowed profile keeps a
+    continuous r″ and the unsprung-mass force μ·v²·r″ has no step where the run-in starts.
+    ``scale`` is du/dx.
+    """
+    inside = (u > 0) & (u < 1)
+    w = np.clip(u, 0.0, 1.0)
+    f = w**3 * (10 - 15 * w + 6 * w * w)
+    f1 = np.where(inside, 30 * w * w * (1 - w) ** 2, 0.0) * scale
+    f2 = np.where(inside, 60 * w * (1 - w) * (1 - 2 * w), 0.0) * scale**2
+    f3 = np.where(inside, 60 * (1 - 6 * w + 6 * w * w), 0.0) * scale**3
+    return [f, f1, f2, f3]
+
+
+def _leibniz(f, g):
+    """Derivatives 0..3 of a product from those of its factors."""
+    return [f[0] * g[0], f[1] * g[0] + f[0] * g[1],
+            f[2] * g[0] + 2 * f[1] * g[1] + f[0] * g[2],
+            f[3] * g[0] + 3 * f[2] * g[1] + 3 * f[1] * g[2] + f[0] * g[3]]
+
+
 class _Profiles:
-    """The irregularity each coupled axle sees, with a half-cosine run-in on the approach.
+    """The irregularity each coupled axle sees, with a smooth run-in on the approach.
 
     The vehicles start at rest in static equilibrium on smooth track; the irregularity of each
-    track rises from zero over the first half of the approach (in space, where the leading axle
-    starts), so that no axle meets a step and the vehicles reach the bridge in a nearly
+    track rises from zero over the first half of the approach (in space, from where the leading
+    axle starts), so that no axle meets a step and the vehicles reach the bridge in a nearly
     stationary state.
+
+    The vehicle is driven by q = k·r + c·v·r′ at every axle and the bridge, through the unsprung
+    mass, also by μ·v²·r″ at the axles on it. q is gridded once per bogie type (with q′ for the
+    Hermite interpolation), so each step interpolates one value per axle, plus r″ for the axles
+    on the bridge.
     """
 
-    def __init__(self, profiles, bridge, axles, t0, approach):
+    def __init__(self, profiles, bridge, axles, t, approach):
         n_tracks = len(bridge.tracks)
         if isinstance(profiles, TrackProfile):
             profiles = [profiles]
@@ -199,57 +227,88 @@ class _Profiles:
             raise ValueError(f"profiles has {len(profiles)} entries but the bridge has "
                              f"{n_tracks} tracks")
         profiles += [None] * (n_tracks - len(profiles))
-        batches = {p.batch for p in profiles if p is not None}
         for i, p in enumerate(profiles):
             if p is not None and not isinstance(p, TrackProfile):
                 raise ValueError(f"profiles[{i}] must be a TrackProfile or None")
-        if len(batches - {1}) > 1:
+        batches = {p.batch for p in profiles if p is not None}
+        if len(batches) > 1:
             raise ValueError(f"profiles have different batch sizes {sorted(batches)}")
-        self.batch = max(batches) if batches else 1
-        self.profiles = profiles
+        self.batch = batches.pop() if batches else 1
         self.axles = axles
-        self.ramp = 0.5 * approach
-        # where the run-in starts on each track, for each direction
-        x_start = axles.positions(np.array([t0]))[0]
-        self.starts = []
-        for i in range(n_tracks):
-            on = (axles.track == i) & axles.coupled & (axles.s == 0)
-            self.starts.append([(float(x_start[a]), int(np.sign(axles.vx[a])))
-                                for a in np.flatnonzero(on)])
         self.coupled = np.flatnonzero(axles.coupled)
-
-    def _window(self, x, track):
-        w = np.ones_like(x)
-        w1 = np.zeros_like(x)
-        w2 = np.zeros_like(x)
-        if self.ramp <= 0:
-            return w, w1, w2
-        for xs, sign in self.starts[track]:
-            u = sign * (x - xs) / self.ramp  # 0 at the leading axle's start, 1 at the ramp's end
-            inside = (u > 0) & (u < 1)
-            f = np.where(u <= 0, 0.0, np.where(u >= 1, 1.0, 0.5 * (1 - np.cos(np.pi * u))))
-            f1 = np.where(inside, 0.5 * np.pi * np.sin(np.pi * u), 0.0) * sign / self.ramp
-            f2 = np.where(inside, 0.5 * np.pi**2 * np.cos(np.pi * u), 0.0) / self.ramp**2
-            w, w1, w2 = w * f, w1 * f + w * f1, w2 * f + 2 * w1 * f1 + w * f2
-        return w, w1, w2
-
-    def at(self, x_chunk):
-        """r, r′, r″ (3, nc, n_coupled, B) for the coupled axles at positions (nc, n_axles)."""
-        nc = x_chunk.shape[0]
-        out = np.zeros((3, nc, self.coupled.size, self.batch))
-        for i, prof in enumerate(self.profiles):
-            if prof is None:
+        ramp = 0.5 * approach
+        x_first = axles.positions(t[[0]])[0]
+        x_last = axles.positions(t[[-1]])[0]
+        self.tracks = {}   # track -> (x0, dx, r″ and r‴ samples (2, n, B))
+        self.groups = []   # (columns in the coupled list, x0, dx, q and q′ samples)
+        for i, prof in enumerate(profiles):
+            cols = np.flatnonzero(axles.track[self.coupled] == i)
+            if prof is None or cols.size == 0:
                 continue
-            cols = np.flatnonzero(self.axles.track[self.coupled] == i)
-            if cols.size == 0:
-                continue
-            x = x_chunk[:, self.coupled[cols]]
-            r = prof.evaluate(x)  # (3, B, nc, m)
-            r = np.moveaxis(r, 1, -1)  # (3, nc, m, B)
-            w, w1, w2 = (a[..., None] for a in self._window(x, i))
-            out[0, :, cols] = np.moveaxis(w * r[0], 1, 0)
-            out[1, :, cols] = np.moveaxis(w1 * r[0] + w * r[1], 1, 0)
-            out[2, :, cols] = np.moveaxis(w2 * r[0] + 2 * w1 * r[1] + w * r[2], 1, 0)
+            ids = self.coupled[cols]
+            lo = min(x_first[ids].min(), x_last[ids].min())
+            hi = max(x_first[ids].max(), x_last[ids].max())
+            prof.check_covers(lo, hi)
+            i0 = max(0, int(np.floor((lo - prof.x0) / prof.dx)) - 1)
+            i1 = min(prof.n_points, int(np.ceil((hi - prof.x0) / prof.dx)) + 2)
+            x0 = prof.x0 + i0 * prof.dx
+            x = x0 + prof.dx * np.arange(i1 - i0)
+            window = [np.ones_like(x)] + [np.zeros_like(x)] * 3
+            if ramp > 0:
+                for a in ids[axles.s[ids] == 0]:   # one run-in per train, where it starts
+                    sign = np.sign(axles.vx[a])
+                    window = _leibniz(window, _smoothstep(sign * (x - x_first[a]) / ramp,
+                                                           sign / ramp))
+            raw = prof.samples[:, i0:i1]
+            win = _leibniz([w[:, None] for w in window], list(raw))
+            self.tracks[i] = (x0, prof.dx, np.stack(win[2:4]))
+            keys = np.stack([axles.k[ids], axles.c[ids] * axles.vx[ids]], axis=1)
+            for key in np.unique(keys, axis=0):
+                sel = cols[np.all(keys == key, axis=1)]
+                k, cv = key
+                q = [k * win[j] + cv * win[j + 1] for j in range(3)]   # q, q′, q″ on the grid
+                self.groups.append(self._resample(sel, x0, prof.dx, q, x_first, t))
+
+    def _resample(self, cols, x0, dx, q, x_first, t):
+        """q and q′ on a grid of spacing |v|·dt, so that each axle's weights are constant."""
+        ids = self.coupled[cols]
+        dt = t[1] - t[0]
+        h = abs(self.axles.vx[ids[0]]) * dt
+        sign = np.sign(self.axles.vx[ids])
+        lo = min(x_first[ids].min(), (x_first[ids] + sign * h * (t.size - 1)).min()) - 2 * h
+        hi = max(x_first[ids].max(), (x_first[ids] + sign * h * (t.size - 1)).max()) + 2 * h
+        grid = lo + h * np.arange(int(np.ceil((hi - lo) / h)) + 1)
+        qh = hermite_interpolate(x0, dx, q[0], q[1], grid)
+        qph = hermite_interpolate(x0, dx, q[1], q[2], grid)
+        u = (x_first[ids] - lo) / h
+        start = np.floor(u).astype(np.intp)
+        f = u - start
+        weights = np.stack([2 * f**3 - 3 * f**2 + 1, (f**3 - 2 * f**2 + f) * h,
+                            3 * f**2 - 2 * f**3, (f**3 - f**2) * h], axis=1)
+        return cols, qh, qph, start, sign.astype(np.intp), weights
+
+    def q_at(self, k0, k1):
+        """k·r + c·v·r′ (nc, n_coupled, B) for the coupled axles at steps k0..k1-1."""
+        out = np.empty((k1 - k0, self.coupled.size, self.batch))
+        steps = np.arange(k0, k1)
+        for cols, qh, qph, start, sign, weights in self.groups:
+            for col, i0, sg, w in zip(cols, start, sign, weights, strict=True):
+                idx = i0 + sg * steps
+                o = out[:, col]
+                np.multiply(qh[idx], w[0], out=o)
+                o += w[1] * qph[idx]
+                o += w[2] * qh[idx + 1]
+                o += w[3] * qph[idx + 1]
+        return out
+
+    def r2_at(self, x, cols):
+        """r″ (..., B) of coupled axles ``cols`` (indices into the coupled list) at positions x."""
+        out = np.zeros(x.shape + (self.batch,))
+        track = self.axles.track[self.coupled[cols]]
+        for i, (x0, dx, r23) in self.tracks.items():
+            sel = track == i
+            if sel.any():
+                out[sel] = hermite_interpolate(x0, dx, r23[0], r23[1], x[sel])
         return out
 
 
@@ -351,223 +410,303 @@ def _static(bridge, passages, axles, t, model):
 
 
 class _VehicleBlock:
-    """The coupled trains' DOFs stacked: constant matrices and their effective inverse."""
+    """The coupled trains' DOFs, stacked, in a basis where the Newmark matrix is the identity.
+
+    With K̂ = K + a1·C + a0·M and the generalised eigenvectors Ψ of (M, K̂) (ΨᵀK̂Ψ = I,
+    ΨᵀMΨ = Λ), the vehicle DOFs are z = Ψζ and each step needs one dense product C̃·s
+    (C̃ = ΨᵀCΨ) instead of a solve; S̃ = SΨ maps ζ to the frame above each axle.
+    """
 
     def __init__(self, passages, axles, nm):
         mats = []
-        self.offsets = []
-        off = 0
         for i, p in enumerate(passages):
             if p.train.vehicle is not None and axles.coupled[axles.passage == i].any():
-                m = p.train.vehicle.matrices
-                mats.append(m)
-                self.offsets.append(off)
-                off += m.n_dof
-            else:
-                self.offsets.append(None)
-        self.n = off
-        coupled = np.flatnonzero(axles.coupled)
-        self.n_axles = coupled.size
+                mats.append(p.train.vehicle.matrices)
+        self.n = sum(m.n_dof for m in mats)
         if not mats:
             return
-        self.mass = scipy.linalg.block_diag(*[m.mass for m in mats])
-        self.damping = scipy.linalg.block_diag(*[m.damping for m in mats])
-        self.stiffness = scipy.linalg.block_diag(*[m.stiffness for m in mats])
-        self.contact = scipy.linalg.block_diag(*[m.contact for m in mats])  # (n_cax, nv)
+        mass = scipy.linalg.block_diag(*[m.mass for m in mats])
+        damping = scipy.linalg.block_diag(*[m.damping for m in mats])
+        stiffness = scipy.linalg.block_diag(*[m.stiffness for m in mats])
+        contact = scipy.linalg.block_diag(*[m.contact for m in mats])  # (n_cax, nv)
+        k_eff = stiffness + nm["a1"] * damping + nm["a0"] * mass
+        lam, psi = scipy.linalg.eigh(mass, k_eff)
+        self.psi = psi
+        self.lam = lam
+        self.c_t = psi.T @ damping @ psi
+        self.s_t = contact @ psi
         self.body_rows = scipy.linalg.block_diag(*[m.body_rows for m in mats])
         self.labels = [lab for m in mats for lab in m.labels]
-        k_eff = self.stiffness + nm["a1"] * self.damping + nm["a0"] * self.mass
-        self.k_eff_inv = scipy.linalg.inv(k_eff)
-        self.q = self.k_eff_inv @ self.contact.T         # K̂⁻¹ Sᵀ  (nv, n_cax)
-        self.g = self.contact @ self.q                   # S K̂⁻¹ Sᵀ (n_cax, n_cax)
-        self.md = np.hstack([self.mass, self.damping])   # [M C] acting on [p; s]
+
+
+class _Chunk:
+    """Everything about a run of steps that does not depend on the state or on the batch.
+
+    Active coupled axles are padded to the largest count in the chunk with all-zero rows, which
+    leave the Woodbury system and the forces unchanged, so that the per-step matrices can be
+    built for the whole chunk at once.
+    """
+
+    def __init__(self, integ, k0, k1):
+        ax, bridge, nm = integ.axles, integ.bridge, integ.nm
+        nc = k1 - k0
+        self.nc = nc
+        x = ax.positions(integ.t[k0:k1])
+        on = ax.on_bridge(x)
+        elem, rows = _load_rows(bridge, ax, x)
+        forces, coupled = integ.forces, integ.coupled
+        self.ff = None
+        if forces.size and on[:, forces].any():
+            w = rows[0][:, forces] * (ax.load[forces] * on[:, forces])[..., None]
+            self.ff = np.einsum("cak,cakm->cm", w, integ.phi_el[elem[:, forces]])
+        self.x = x
+        veh = integ.veh
+        self.q = self.fv_irr = None
+        if coupled.size and integ.prof is not None:
+            self.q = integ.prof.q_at(k0, k1)                 # k·r + c·v·r′ (nc, n_cax, B)
+            self.fv_irr = veh.s_t.T @ self.q                 # (nc, nv, B)
+        onc = on[:, coupled]
+        self.r = int(onc.sum(axis=1).max()) if coupled.size else 0
+        if self.r == 0:
+            return
+        order = np.argsort(~onc, axis=1, kind="stable")[:, :self.r]
+        mask = np.take_along_axis(onc, order, axis=1)
+        self.act, self.mask = order, mask            # positions in the coupled list
+        glob = coupled[order]
+        steps = np.arange(nc)[:, None]
+        r = self.r
+        rows_a = rows[:, steps, glob] * mask[None, :, :, None]
+        # rows of N, N′, N″ in modal coordinates, stacked per axle: (nc, r, 3, nb)
+        n3 = np.matmul(rows_a.transpose(1, 2, 0, 3), integ.phi_el[elem[steps, glob]])
+        n0, n1 = n3[:, :, 0], n3[:, :, 1]
+        k, c, mu = (a[glob] * mask for a in (ax.k, ax.c, ax.mu))
+        v = ax.vx[glob]
+        kh = k + nm["a1"] * c
+        st = veh.s_t[order] * mask[..., None]          # (nc, r, nv)
+        g_aa = st @ st.transpose(0, 2, 1)              # S̃K̂⁻¹S̃ᵀ of the active axles
+        # W = E − k̂·G·H written as W = A·[N; N′; N″] with A = [A0 A1 A2] (nc, r, r, 3)
+        eye = np.eye(r)[None]
+        coef = np.empty((nc, r, r, 3))
+        coef[..., 0] = eye * (k + nm["a1"] * c + nm["a0"] * mu)[:, :, None] - (
+            kh[:, :, None] * g_aa * kh[:, None, :])
+        coef[..., 1] = eye * (v * c + 2 * nm["a1"] * v * mu)[:, :, None] - (
+            kh[:, :, None] * g_aa * (v * c)[:, None, :])
+        coef[..., 2] = eye * (v * v * mu)[:, :, None]
+        coef = coef.reshape(nc, r, 3 * r)
+        n3 = n3.reshape(nc, 3 * r, integ.nb)
+        yt = n0.transpose(0, 2, 1) / integ.d[None, :, None]   # D⁻¹Nᵀ (nc, nb, r)
+        small = eye + coef @ (n3 @ yt)
+        self.minv_w = (np.linalg.inv(small) @ coef) @ n3       # (I + W·D⁻¹Nᵀ)⁻¹ W
+        self.yt, self.n0, self.n1 = yt, n0, n1
+        self.h = kh[..., None] * n0 + (v * c)[..., None] * n1
+        self.c = c[..., None]
+        self.mu = mu[..., None]
+        self.two_v_mu = (2 * v * mu)[..., None]
+        self.sc = c[..., None] * st
+        self.sk = kh[..., None] * st
+        self.st = st
+        self.load = (ax.load[glob] * mask)[..., None]
+        self.irr_g = None
+        if self.q is not None:
+            r2 = integ.prof.r2_at(x[steps, glob], order)
+            self.irr_g = (self.q[steps, order] + (mu * v * v)[..., None] * r2) * mask[..., None]
 
 
 class _Integrator:
     def __init__(self, bridge, passages, axles, t, model, profiles, approach, n_modes):
         self.bridge, self.passages, self.axles, self.t, self.model = (
             bridge, passages, axles, t, model)
-        dt = t[1] - t[0]
-        self.nm = newmark_constants(dt)
+        self.dt = t[1] - t[0]
+        self.nm = newmark_constants(self.dt)
         modes = bridge.modes(n_modes)
         self.phi = modes.shapes
         omega = 2 * np.pi * modes.frequencies
         a, b = bridge.rayleigh_coefficients
         self.c_modal = a + b * omega**2                    # 2ξω of each mode
-        self.k_modal = omega**2
-        nm = self.nm
-        self.d = self.k_modal + nm["a1"] * self.c_modal + nm["a0"]
+        self.d = omega**2 + self.nm["a1"] * self.c_modal + self.nm["a0"]
         self.phi_el = self.phi[bridge.element_dofs]          # (n_el, 6, nb)
-        self.veh = _VehicleBlock(passages, axles, nm)
+        self.veh = _VehicleBlock(passages, axles, self.nm)
         self.coupled = np.flatnonzero(axles.coupled)
         self.forces = np.flatnonzero(~axles.coupled)
         self.prof = None
         if profiles is not None:
-            self.prof = _Profiles(profiles, bridge, axles, t[0], approach)
+            self.prof = _Profiles(profiles, bridge, axles, t, approach)
         self.batch = 1 if self.prof is None else self.prof.batch
+        self.nb = self.phi.shape[1]
 
-    # ------------------------------------------------------------------ per-step coupling data
-    def _modal_rows(self, elem, rows, idx):
-        """Rows of N, N′, N″ (3, len(idx), nb) in modal coordinates."""
-        return np.einsum("dak,akm->dam", rows[:, idx], self.phi_el[elem[idx]])
+    def chunks(self):
+        nt = self.t.size
+        per_step = max(1, self.coupled.size * self.batch * 3 + self.veh.n * self.batch)
+        size = int(max(16, min(256, 4e6 // per_step)))
+        for k0 in range(0, nt, size):
+            k1 = min(nt, k0 + size)
+            yield k0, k1, _Chunk(self, k0, k1)
 
-    def run(self):
-        t = self.t
-        nt = t.size
-        nb = self.phi.shape[1]
-        nv = self.veh.n
-        B = self.batch
+    def run(self, recorder=None):
+        recorder = _FullRecorder() if recorder is None else recorder
+        nb, nv, B = self.nb, self.veh.n, self.batch
+        n = nb + nv
         nm = self.nm
-        ax = self.axles
-        coupled, forces = self.coupled, self.forces
-        n_cax = coupled.size
+        a0, a1 = nm["a0"], nm["a1"]
+        two_dt = 2.0 / self.dt
+        u = np.zeros((n, B))
+        u_v = np.zeros((n, B))
+        u_a = np.zeros((n, B))
+        u_new = np.zeros((n, B))
+        p = np.empty((n, B))
+        s = np.empty((n, B))
+        cm = self.c_modal[:, None]
+        d = self.d[:, None]
         veh = self.veh
-
-        disp = np.zeros((nt, nb, B))
-        acc = np.zeros((nt, nb, B))
-        z_hist = np.zeros((nt, nv, B))
-        zacc_hist = np.zeros((nt, nv, B))
-        force_hist = np.zeros((nt, n_cax, B))
-
-        eta = np.zeros((nb, B))
-        eta_v = np.zeros((nb, B))
-        eta_a = np.zeros((nb, B))
-        z = np.zeros((nv, B))
-        z_v = np.zeros((nv, B))
-        z_a = np.zeros((nv, B))
-
-        k_c, c_c, mu_c = ax.k[coupled], ax.c[coupled], ax.mu[coupled]
-        v_c, p_c = ax.vx[coupled], ax.load[coupled]
-        k_hat_c = k_c + nm["a1"] * c_c
-        p_f = ax.load[forces]
-
-        chunk = int(max(16, min(512, 4e6 // max(1, n_cax * B * 3))))
-        a0, a1, a2, a3, a4, a5, a6, a7 = (nm[k] for k in
-                                          ("a0", "a1", "a2", "a3", "a4", "a5", "a6", "a7"))
-        for k0 in range(0, nt, chunk):
-            k1 = min(nt, k0 + chunk)
-            x = ax.positions(t[k0:k1])
-            on = ax.on_bridge(x)
-            elem, rows = _load_rows(self.bridge, ax, x)
-            irr = self.prof.at(x) if self.prof is not None else None
-            for i in range(k1 - k0):
-                k = k0 + i
-                on_i = on[i]
-                act_c = np.flatnonzero(on_i[coupled])     # positions within the coupled list
-                act_f = forces[on_i[forces]]
-                if k == 0:
-                    self._initial(elem[i], rows[:, i], act_c, act_f, irr, eta_a, z_a)
-                    force_hist[0] = self._contact(elem[i], rows[:, i], act_c, eta, eta_v, eta_a,
-                                                  z, z_v, irr[:, 0] if irr is not None else None)
-                    disp[0], acc[0] = eta, eta_a
-                    z_hist[0], zacc_hist[0] = z, z_a
+        lam = veh.lam[:, None] if nv else None
+        recorder.begin(self)
+        first = True
+        for k0, k1, ch in self.chunks():
+            recorder.chunk_begin(k0, k1, ch)
+            for i in range(ch.nc):
+                if first:
+                    force = self._initial(ch, u_a)
+                    recorder.record(i, u, u_v, u_a, force)
+                    first = False
                     continue
-                # Newmark history vectors
-                p_b = a0 * eta + a2 * eta_v + a3 * eta_a
-                s_b = a1 * eta + a4 * eta_v + a5 * eta_a
-                rhs = p_b + self.c_modal[:, None] * s_b
-                if act_f.size:
-                    nf = self._modal_rows(elem[i], rows[:, i], act_f)[0]
-                    rhs += nf.T @ np.broadcast_to(p_f[np.searchsorted(forces, act_f)][:, None],
-                                                  (act_f.size, B))
-                if n_cax:
-                    p_v = a0 * z + a2 * z_v + a3 * z_a
-                    s_v = a1 * z + a4 * z_v + a5 * z_a
-                    r_v = veh.md @ np.vstack([p_v, s_v])
-                    if irr is not None:
-                        r0, r1 = irr[0, i], irr[1, i]
-                        r_v += veh.contact.T @ (k_c[:, None] * r0 + (c_c * v_c)[:, None] * r1)
-                if n_cax and act_c.size:
-                    a_idx = coupled[act_c]
-                    n3 = self._modal_rows(elem[i], rows[:, i], a_idx)
-                    n0, n1, n2 = n3
-                    ka, ca, mua, va = k_c[act_c], c_c[act_c], mu_c[act_c], v_c[act_c]
-                    kha = k_hat_c[act_c]
-                    ns_b = n0 @ s_b
-                    r_v -= veh.contact[act_c].T @ (ca[:, None] * ns_b)
-                    z0 = veh.k_eff_inv @ r_v
-                    g = (p_c[act_c][:, None] + mua[:, None] * (n0 @ p_b) + ca[:, None] * ns_b
-                         + (2 * va * mua)[:, None] * (n1 @ s_b)
-                         - ca[:, None] * (veh.contact[act_c] @ s_v)
-                         + kha[:, None] * (veh.contact[act_c] @ z0))
-                    if irr is not None:
-                        g -= (ka[:, None] * irr[0, i, act_c] + (ca * va)[:, None] * irr[1, i, act_c]
-                              + (mua * va * va)[:, None] * irr[2, i, act_c])
-                    rhs += n0.T @ g
-                    e_row = ((ka + a1 * ca + a0 * mua)[:, None] * n0
-                             + (va * ca + 2 * a1 * va * mua)[:, None] * n1
-                             + (va * va * mua)[:, None] * n2)
-                    h_row = kha[:, None] * n0 + (va * ca)[:, None] * n1
-                    w_row = e_row - kha[:, None] * (veh.g[np.ix_(act_c, act_c)] @ h_row)
-                    y = rhs / self.d[:, None]
-                    ymat = n0.T / self.d[:, None]
-                    small = np.eye(act_c.size) + w_row @ ymat
-                    eta_new = y - ymat @ np.linalg.solve(small, w_row @ y)
-                    z_new = z0 + veh.q[:, act_c] @ (h_row @ eta_new)
+                # Newmark history vectors (γ = 1/2, β = 1/4): s = a1·u + u̇, p = a0·u + a2·u̇ + ü
+                np.multiply(u, a1, out=s)
+                s += u_v
+                np.add(s, u_v, out=p)
+                p *= two_dt
+                p += u_a
+                pb, sb = p[:nb], s[:nb]
+                eta_new = u_new[:nb]
+                rhs = cm * sb
+                rhs += pb
+                if ch.ff is not None:
+                    rhs += ch.ff[i][:, None]
+                force = None
+                if nv:
+                    pv, sv = p[nb:], s[nb:]
+                    z0 = lam * pv
+                    z0 += veh.c_t @ sv
+                    if ch.fv_irr is not None:
+                        z0 += ch.fv_irr[i]
+                    if ch.r:
+                        n0 = ch.n0[i]
+                        cnsb = ch.c[i] * (n0 @ sb)
+                        qa = ch.st[i].T
+                        z0 -= qa @ cnsb
+                        g = ch.mu[i] * (n0 @ pb)
+                        g += cnsb
+                        g += ch.two_v_mu[i] * (ch.n1[i] @ sb)
+                        g -= ch.sc[i] @ sv
+                        g += ch.sk[i] @ z0
+                        g += ch.load[i]
+                        if ch.irr_g is not None:
+                            g -= ch.irr_g[i]
+                        rhs += n0.T @ g
+                        np.divide(rhs, d, out=eta_new)
+                        mult = ch.minv_w[i] @ eta_new
+                        eta_new -= ch.yt[i] @ mult
+                        np.add(z0, qa @ (ch.h[i] @ eta_new), out=u_new[nb:])
+                        # the multiplier is what the bridge feels beyond g: the wheel-rail force
+                        force = g - mult
+                    else:
+                        np.divide(rhs, d, out=eta_new)
+                        u_new[nb:] = z0
                 else:
-                    eta_new = rhs / self.d[:, None]
-                    if n_cax:
-                        z_new = veh.k_eff_inv @ r_v
-                # Newmark update
-                eta_a_new = a0 * (eta_new - eta) - a2 * eta_v - a3 * eta_a
-                eta_v += a6 * eta_a + a7 * eta_a_new
-                eta, eta_a = eta_new, eta_a_new
-                if n_cax:
-                    z_a_new = a0 * (z_new - z) - a2 * z_v - a3 * z_a
-                    z_v += a6 * z_a + a7 * z_a_new
-                    z, z_a = z_new, z_a_new
-                    force_hist[k] = self._contact(elem[i], rows[:, i], act_c, eta, eta_v, eta_a,
-                                                  z, z_v, irr[:, i] if irr is not None else None)
-                disp[k], acc[k] = eta, eta_a
-                z_hist[k], zacc_hist[k] = z, z_a
-        vehicle = None
-        if n_cax:
-            vehicle = dict(z=z_hist, z_acc=zacc_hist, contact_force=force_hist,
-                           labels=veh.labels, body_rows=veh.body_rows)
-        return Response(t=t, bridge=self.bridge, passages=self.passages, model=self.model,
-                        basis=self.phi, disp=disp, acc=acc, axles=ax, vehicle=vehicle)
+                    np.divide(rhs, d, out=eta_new)
+                # ü = a0·u_new − p, u̇ = a1·u_new − s (the Newmark updates rearranged)
+                np.multiply(u_new, a0, out=u_a)
+                u_a -= p
+                np.multiply(u_new, a1, out=u_v)
+                u_v -= s
+                u, u_new = u_new, u
+                recorder.record(i, u, u_v, u_a, force)
+            recorder.chunk_end()
+        return recorder.finish()
 
-    def _contact(self, elem, rows, act_c, eta, eta_v, eta_a, z, z_v, irr):
-        """Wheel-rail force of every coupled axle (n_cax, B), paper Eq. 21."""
-        ax, coupled, veh = self.axles, self.coupled, self.veh
-        if coupled.size == 0:
-            return np.zeros((0, self.batch))
-        k, c, mu, v = ax.k[coupled], ax.c[coupled], ax.mu[coupled], ax.vx[coupled]
-        f = (ax.load[coupled][:, None] + k[:, None] * (veh.contact @ z)
-             + c[:, None] * (veh.contact @ z_v))
-        if irr is not None:
-            f -= k[:, None] * irr[0] + (c * v)[:, None] * irr[1] + (mu * v * v)[:, None] * irr[2]
-        if act_c.size:
-            n0, n1, n2 = self._modal_rows(elem, rows, coupled[act_c])
-            ka, ca, mua, va = k[act_c], c[act_c], mu[act_c], v[act_c]
-            kc = ka[:, None] * n0 + (ca * va)[:, None] * n1 + (mua * va * va)[:, None] * n2
-            cc = ca[:, None] * n0 + (2 * mua * va)[:, None] * n1
-            f[act_c] -= kc @ eta + cc @ eta_v + mua[:, None] * (n0 @ eta_a)
-        return f
-
-    def _initial(self, elem, rows, act_c, act_f, irr, eta_a, z_a):
+    def _initial(self, ch, u_a):
         """Accelerations at the first step from the equations of motion (state at rest)."""
-        ax, coupled, veh, B = self.axles, self.coupled, self.veh, self.batch
-        nb = self.phi.shape[1]
+        nb, veh, B = self.nb, self.veh, self.batch
         rhs_b = np.zeros((nb, B))
-        if act_f.size:
-            nf = self._modal_rows(elem, rows, act_f)[0]
-            rhs_b += (nf.T @ ax.load[act_f])[:, None]
+        if ch.ff is not None:
+            rhs_b += ch.ff[0][:, None]
         mass_b = np.eye(nb)
-        if coupled.size:
-            k, c, mu, v = ax.k[coupled], ax.c[coupled], ax.mu[coupled], ax.vx[coupled]
-            force = np.repeat(ax.load[coupled][:, None], B, axis=1)
-            rhs_v = np.zeros((veh.n, B))
-            if irr is not None:
-                r0, r1, r2 = irr[0, 0], irr[1, 0], irr[2, 0]
-                force -= k[:, None] * r0 + (c * v)[:, None] * r1 + (mu * v * v)[:, None] * r2
-                rhs_v += veh.contact.T @ (k[:, None] * r0 + (c * v)[:, None] * r1)
-            z_a[:] = scipy.linalg.solve(veh.mass, rhs_v, assume_a="pos")
-            if act_c.size:
-                n0 = self._modal_rows(elem, rows, coupled[act_c])[0]
-                rhs_b += n0.T @ force[act_c]
-                mass_b += n0.T @ (mu[act_c][:, None] * n0)
-        eta_a[:] = np.linalg.solve(mass_b, rhs_b)
+        force = None
+        if veh.n:
+            if ch.fv_irr is not None:
+                u_a[nb:] = ch.fv_irr[0] / veh.lam[:, None]
+            if ch.r:
+                force = np.repeat(ch.load[0], B, axis=1)
+                if ch.irr_g is not None:
+                    force = force - ch.irr_g[0]
+                rhs_b += ch.n0[0].T @ force
+                mass_b += ch.n0[0].T @ (ch.mu[0] * ch.n0[0])
+        u_a[:nb] = np.linalg.solve(mass_b, rhs_b)
+        if force is not None:
+            force = force - ch.mu[0] * (ch.n0[0] @ u_a[:nb])
+        return force
+
+
+class _FullRecorder:
+    """Keeps every history: bridge modal coordinates, vehicle DOFs and all contact forces."""
+
+    def begin(self, integ):
+        nt, nb, nv, B = integ.t.size, integ.nb, integ.veh.n, integ.batch
+        self.integ = integ
+        self.disp = np.zeros((nt, nb, B))
+        self.acc = np.zeros((nt, nb, B))
+        self.zeta = np.zeros((nt, nv, B))
+        self.zeta_v = np.zeros((nt, nv, B))
+        self.zeta_a = np.zeros((nt, nv, B))
+        self.force = np.zeros((nt, integ.coupled.size, B))
+
+    def chunk_begin(self, k0, k1, ch):
+        self.k0, self.k1, self.ch = k0, k1, ch
+
+    def record(self, i, u, u_v, u_a, force):
+        k = self.k0 + i
+        nb = self.integ.nb
+        self.disp[k] = u[:nb]
+        self.acc[k] = u_a[:nb]
+        if self.integ.veh.n:
+            self.zeta[k] = u[nb:]
+            self.zeta_v[k] = u_v[nb:]
+            self.zeta_a[k] = u_a[nb:]
+            if force is not None:
+                act = self.ch.act[i][self.ch.mask[i]]
+                self.force[k, act] = force[: act.size]
+
+    def chunk_end(self):
+        """Forces of the axles off the bridge, on rigid track."""
+        integ, ch = self.integ, self.ch
+        if not integ.veh.n:
+            return
+        ax, coupled = integ.axles, integ.coupled
+        sl = slice(self.k0, self.k1)
+        k, c, mu, v = (a[coupled][None, :, None] for a in (ax.k, ax.c, ax.mu, ax.vx))
+        st = integ.veh.s_t
+        f = ax.load[coupled][None, :, None] + k * (st @ self.zeta[sl]) + c * (st @ self.zeta_v[sl])
+        if ch.q is not None:
+            cols = np.broadcast_to(np.arange(coupled.size), (ch.nc, coupled.size))
+            r2 = integ.prof.r2_at(ch.x[:, coupled], cols)
+            f = f - ch.q - mu * v * v * r2
+        off = np.ones((ch.nc, coupled.size), dtype=bool)
+        if ch.r:
+            rows = np.broadcast_to(np.arange(ch.nc)[:, None], ch.act.shape)
+            off[rows[ch.mask], ch.act[ch.mask]] = False
+        self.force[sl][off] = f[off]
+
+    def finish(self):
+        integ = self.integ
+        vehicle = None
+        if integ.veh.n:
+            psi = integ.veh.psi
+            vehicle = dict(z=np.einsum("dn,tnb->tdb", psi, self.zeta),
+                           z_acc=np.einsum("dn,tnb->tdb", psi, self.zeta_a),
+                           contact_force=self.force, labels=integ.veh.labels,
+                           body_rows=integ.veh.body_rows)
+        return Response(t=integ.t, bridge=integ.bridge, passages=integ.passages,
+                        model=integ.model, basis=integ.phi, disp=self.disp, acc=self.acc,
+                        axles=integ.axles, vehicle=vehicle)
 
 
 # ----------------------------------------------------------------------------- rigid track
@@ -618,7 +757,7 @@ def simulate_rigid_track(train, speed_kmh, profile=None, dt=1e-3, duration=1.0, 
     if profile is None:
         w = np.zeros((3,) + x.shape)
     else:
-        w = profile.evaluate(x)[:, 0]  # (3, n_t, n_ax)
+        w = profile.evaluate(x)[..., 0]  # (3, n_t, n_ax)
     w0, w1, w2 = w[0], v * w[1], v * v * w[2]  # displacement, velocity, acceleration of rail
     forcing = mats.gravity[None, :] + (k * w0 + c * w1) @ mats.contact
     nm = newmark_constants(dt)

@@ -11,6 +11,34 @@ from __future__ import annotations
 import numpy as np
 
 
+def hermite_interpolate(x0, dx, values, slopes, x):
+    """Cubic Hermite interpolation of gridded values with known slopes.
+
+    Parameters
+    ----------
+    x0, dx : float
+        First grid point and spacing, m.
+    values, slopes : ndarray (n, B)
+        f and f′ at the grid points.
+    x : ndarray, any shape
+        Positions inside the grid.
+
+    Returns
+    -------
+    ndarray (*x.shape, B)
+    """
+    u = (np.asarray(x, dtype=float) - x0) / dx
+    i = np.clip(np.floor(u).astype(np.intp), 0, values.shape[0] - 2)
+    t = (u - i)[..., None]
+    t2 = t * t
+    t3 = t2 * t
+    out = (2 * t3 - 3 * t2 + 1) * np.take(values, i, axis=0)
+    out += ((t3 - 2 * t2 + t) * dx) * np.take(slopes, i, axis=0)
+    out += (3 * t2 - 2 * t3) * np.take(values, i + 1, axis=0)
+    out += ((t3 - t2) * dx) * np.take(slopes, i + 1, axis=0)
+    return out
+
+
 class TrackProfile:
     """A batch of rail profiles of one track on a uniform grid.
 
@@ -20,16 +48,17 @@ class TrackProfile:
         Position of the first sample, m (track coordinate = bridge x).
     dx : float
         Grid spacing, m.
-    samples : ndarray (4, B, n) or (4, n)
-        r, r′, r″, r‴ at the grid points (m, -, 1/m, 1/m²); B profiles of n samples.
+    samples : ndarray (4, n, B) or (4, n)
+        r, r′, r″, r‴ at the grid points (m, -, 1/m, 1/m²) for B profiles. The batch axis is last
+        so that interpolating many profiles at one position reads contiguous memory.
     """
 
     def __init__(self, x0, dx, samples):
         samples = np.asarray(samples, dtype=float)
         if samples.ndim == 2:
-            samples = samples[:, None, :]
-        if samples.ndim != 3 or samples.shape[0] != 4 or samples.shape[2] < 2:
-            raise ValueError("samples must have shape (4, B, n) with n >= 2: r and its first "
+            samples = samples[:, :, None]
+        if samples.ndim != 3 or samples.shape[0] != 4 or samples.shape[1] < 2:
+            raise ValueError("samples must have shape (4, n, B) with n >= 2: r and its first "
                              "three derivatives")
         dx = float(dx)
         if not dx > 0:
@@ -40,11 +69,11 @@ class TrackProfile:
 
     @property
     def batch(self):
-        return self.samples.shape[1]
+        return self.samples.shape[2]
 
     @property
     def n_points(self):
-        return self.samples.shape[2]
+        return self.samples.shape[1]
 
     @property
     def x(self):
@@ -58,7 +87,13 @@ class TrackProfile:
         """A sub-batch (slice or index array), sharing the grid."""
         if isinstance(index, (int, np.integer)):
             index = [int(index)]
-        return TrackProfile(self.x0, self.dx, self.samples[:, index, :])
+        return TrackProfile(self.x0, self.dx, self.samples[:, :, index])
+
+    def check_covers(self, lo, hi):
+        a, b = self.x_range
+        if lo < a - 1e-9 or hi > b + 1e-9:
+            raise ValueError(f"profile needed at x = {lo:.3f}..{hi:.3f} m but it covers only "
+                             f"{a:.3f}..{b:.3f} m: generate a longer profile")
 
     def evaluate(self, x):
         """r, r′ and r″ at positions x.
@@ -70,28 +105,14 @@ class TrackProfile:
 
         Returns
         -------
-        ndarray (3, B, *x.shape)
+        ndarray (3, *x.shape, B)
         """
         x = np.asarray(x, dtype=float)
-        lo, hi = self.x_range
-        if x.size and (x.min() < lo - 1e-9 or x.max() > hi + 1e-9):
-            raise ValueError(f"profile evaluated at x = {x.min():.3f}..{x.max():.3f} m but it "
-                             f"covers only {lo:.3f}..{hi:.3f} m: generate a longer profile")
-        u = (x - self.x0) / self.dx
-        i = np.clip(np.floor(u).astype(np.intp), 0, self.n_points - 2)
-        t = u - i
-        t2, t3 = t * t, t * t * t
-        h00 = 2 * t3 - 3 * t2 + 1
-        h10 = (t3 - 2 * t2 + t) * self.dx
-        h01 = 3 * t2 - 2 * t3
-        h11 = (t3 - t2) * self.dx
+        if x.size:
+            self.check_covers(x.min(), x.max())
         s = self.samples
-        out = np.empty((3, self.batch) + x.shape)
-        for d in range(3):
-            f0, f1 = s[d][:, i], s[d][:, i + 1]
-            g0, g1 = s[d + 1][:, i], s[d + 1][:, i + 1]
-            out[d] = h00 * f0 + h10 * g0 + h01 * f1 + h11 * g1
-        return out
+        return np.stack([hermite_interpolate(self.x0, self.dx, s[d], s[d + 1], x)
+                         for d in range(3)])
 
     @classmethod
     def from_harmonics(cls, amplitudes, wavenumbers, phases, x_range, dx=0.05):
@@ -117,16 +138,19 @@ class TrackProfile:
         lo, hi = (float(v) for v in x_range)
         n = int(np.ceil((hi - lo) / dx)) + 1
         x = lo + dx * np.arange(n)
-        arg = x[None, None, :] * omega[None, :, None] + phase[:, :, None]  # (B, K, n)
-        c, s = np.cos(arg), np.sin(arg)
-        w = omega[None, :, None]
-        a = amp[:, :, None]
-        samples = np.stack([(a * c).sum(1), (-a * w * s).sum(1), (-a * w**2 * c).sum(1),
-                            (a * w**3 * s).sum(1)])
+        samples = np.zeros((4, n, amp.shape[0]))
+        for k, w in enumerate(omega):  # one harmonic at a time keeps memory at O(n·B)
+            arg = x[:, None] * w + phase[None, :, k]
+            c, s = np.cos(arg), np.sin(arg)
+            a = amp[None, :, k]
+            samples[0] += a * c
+            samples[1] -= a * w * s
+            samples[2] -= a * w * w * c
+            samples[3] += a * w**3 * s
         return cls(lo, dx, samples)
 
     @classmethod
     def flat(cls, x_range, batch=1):
         """A perfectly smooth track (r = 0) over ``x_range``."""
         lo, hi = (float(v) for v in x_range)
-        return cls(lo, max(hi - lo, 1.0), np.zeros((4, batch, 2)))
+        return cls(lo, max(hi - lo, 1.0), np.zeros((4, 2, batch)))
