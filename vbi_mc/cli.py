@@ -62,6 +62,30 @@ def cmd_passage(args):
         print(f"{label:>5} {v * 1e3:13.4f} {phi:16.3e} {a:15.3f}")
 
 
+def _speeds(text):
+    try:
+        speeds = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise UserError(f"--speeds {text!r} must be a comma-separated list of km/h") from None
+    if not speeds:
+        raise UserError("--speeds must list at least one speed in km/h")
+    return speeds
+
+
+def cmd_sweep(args):
+    bridge = _bridge(args.bridge)
+    train = _train(args.train)
+    print(f"{train!r} on track {args.track}, model {args.model}, dt {args.dt:g} s, smooth track")
+    print(f"{'km/h':>6} " + " ".join(f"{'v_' + p + ' (mm)':>10}" for p in bridge.points)
+          + " " + " ".join(f"{'phi_' + p + ' (rad)':>13}" for p in bridge.points))
+    for v in _speeds(args.speeds):
+        res = simulate(bridge, Passage(train, v, track=args.track), model=args.model, dt=args.dt)
+        defl = [np.abs(res.deflection(p)).max() * 1e3 for p in bridge.points]
+        tors = [np.abs(res.torsion(p)).max() for p in bridge.points]
+        print(f"{v:6.0f} " + " ".join(f"{d:10.4f}" for d in defl) + " "
+              + " ".join(f"{t:13.3e}" for t in tors))
+
+
 def build_parser():
     parser = argparse.ArgumentParser(prog="vbi-mc", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -80,6 +104,15 @@ def build_parser():
     p.add_argument("--direction", type=int, default=1)
     p.add_argument("--dt", type=float, default=1e-3, help="s")
     p.set_defaults(func=cmd_passage)
+
+    p = sub.add_parser("sweep", help="peak deflection and torsion at the points against speed")
+    p.add_argument("--bridge", default="song_choi_3span")
+    p.add_argument("--train", default="ktx:15", help="ktx[:N[:paper]], hslm:A1..A10 or TOML")
+    p.add_argument("--speeds", default="200,250,300,350,400", help="km/h, comma-separated")
+    p.add_argument("--model", choices=MODELS, default="3d")
+    p.add_argument("--track", type=int, default=0)
+    p.add_argument("--dt", type=float, default=1e-3, help="s")
+    p.set_defaults(func=cmd_sweep)
     return parser
 
 

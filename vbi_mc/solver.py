@@ -457,8 +457,13 @@ class _Chunk:
         forces, coupled = integ.forces, integ.coupled
         self.ff = None
         if forces.size and on[:, forces].any():
+            # nodal loads of the force axles, scattered per step, then one projection on Φ
             w = rows[0][:, forces] * (ax.load[forces] * on[:, forces])[..., None]
-            self.ff = np.einsum("cak,cakm->cm", w, integ.phi_el[elem[:, forces]])
+            n_dof = bridge.n_dof
+            flat = (np.arange(nc)[:, None, None] * n_dof
+                    + bridge.element_dofs[elem[:, forces]]).ravel()
+            nodal = np.bincount(flat, weights=w.ravel(), minlength=nc * n_dof)
+            self.ff = nodal.reshape(nc, n_dof) @ integ.phi
         self.x = x
         veh = integ.veh
         self.q = self.fv_irr = None
