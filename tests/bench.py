@@ -40,7 +40,23 @@ def bench_single_passage():
               "steps/s)")
 
 
-SECTIONS = {"single": bench_single_passage}
+def bench_profiles():
+    from vbi_mc import psd, track
+
+    spectrum = psd.SNCF()
+
+    def draw():
+        for k in range(10):  # 10 batches of 100 keep the memory of one batch
+            track.generate(spectrum, (0.0, 1000.0), n=100, seed=k)
+
+    sec, _ = best(draw, repeat=2)
+    prof = track.generate(spectrum, (0.0, 1000.0), n=1, seed=0)
+    print("track profiles: 1000 profiles of 1 km, r and three derivatives on "
+          f"{prof.n_points} points (dx = {prof.dx:.4f} m), 1024 terms, SNCF-type PSD:")
+    print(f"  {sec:6.2f} s  ({1000 / sec:7.1f} profiles/s)")
+
+
+SECTIONS = {"single": bench_single_passage, "profiles": bench_profiles}
 
 
 def main(argv):

@@ -50,16 +50,34 @@ def cmd_modes(args):
 def cmd_passage(args):
     bridge = _bridge(args.bridge)
     train = _train(args.train)
-    res = simulate(bridge, Passage(train, args.speed, track=args.track,
-                                   direction=args.direction), model=args.model, dt=args.dt)
-    rows = []
-    for label in bridge.points:
-        rows.append((label, np.abs(res.deflection(label)).max(), np.abs(res.torsion(label)).max(),
-                     np.abs(res.acceleration(label)).max()))
-    print(f"{train!r} at {args.speed:g} km/h, model {args.model}, dt {args.dt:g} s")
+    passage = Passage(train, args.speed, track=args.track, direction=args.direction)
+    profiles = None
+    what = "smooth track"
+    if args.psd:
+        from . import psd, track
+        from .solver import profile_range
+
+        spectrum = psd.make(args.psd)
+        lo, hi = profile_range(bridge, passage, dt=args.dt)
+        prof = track.generate(spectrum, (lo - 1.0, hi + 1.0), n=args.samples, seed=args.seed)
+        profiles = {args.track: prof}
+        what = f"{args.samples} profile(s) from {spectrum!r}, seed {args.seed} (mean of peaks)"
+    res = simulate(bridge, passage, model=args.model, dt=args.dt, profiles=profiles)
+
+    def peak(a):
+        return float(np.mean(np.abs(np.asarray(a)).max(axis=0)))
+
+    print(f"{train!r} at {args.speed:g} km/h, model {args.model}, dt {args.dt:g} s, {what}")
     print(f"{'point':>5} {'max |v| (mm)':>13} {'max |phi| (rad)':>16} {'max |a| (m/s2)':>15}")
-    for label, v, phi, a in rows:
-        print(f"{label:>5} {v * 1e3:13.4f} {phi:16.3e} {a:15.3f}")
+    for label in bridge.points:
+        print(f"{label:>5} {peak(res.deflection(label)) * 1e3:13.4f} "
+              f"{peak(res.torsion(label)):16.3e} {peak(res.acceleration(label)):15.3f}")
+    if res._vehicle is not None:
+        body = np.abs(np.asarray(res.body_acceleration)).max(axis=(0, 1))
+        dq = np.asarray(res.unloading_ratio).max(axis=(0, 1))
+        print(f"car bodies: max |vertical acceleration| {float(np.mean(body)):.4f} m/s2; "
+              f"max wheel unloading dQ/Q {float(np.mean(dq)):.4f}; "
+              f"contact lost: {res.contact_lost}")
 
 
 def _speeds(text):
@@ -103,6 +121,9 @@ def build_parser():
     p.add_argument("--track", type=int, default=0)
     p.add_argument("--direction", type=int, default=1)
     p.add_argument("--dt", type=float, default=1e-3, help="s")
+    p.add_argument("--psd", help="irregularity PSD family (sncf, german, fra); default smooth")
+    p.add_argument("--samples", type=int, default=1, help="number of track profiles")
+    p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=cmd_passage)
 
     p = sub.add_parser("sweep", help="peak deflection and torsion at the points against speed")

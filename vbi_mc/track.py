@@ -1,14 +1,35 @@
-"""Vertical track irregularities (paper Section 3.2).
+"""Vertical track irregularities (paper Section 3.2): profiles and their generation.
 
-`TrackProfile` holds a batch of rail profiles r(x) of one track, sampled on a uniform grid with
-their first three derivatives, and evaluates r, r′, r″ at any x by cubic Hermite interpolation
-(r from r and r′, r′ from r′ and r″, r″ from r″ and r‴), so the three are consistent to the
-interpolation error, O(h⁴) for h = 0.05 m.
+Profiles are drawn from a one-sided PSD S(Ω) (`vbi_mc.psd`) by spectral representation
+(Shinozuka): with N terms between Ω_l = 2π/λ_max and Ω_u = 2π/λ_min, ΔΩ = (Ω_u − Ω_l)/N,
+Ω_k = Ω_l + (k − ½)ΔΩ and independent phases φ_k ~ U[0, 2π),
+
+    r(x) = Σ_k √(2 S(Ω_k) ΔΩ) cos(Ω_k x + φ_k),
+
+whose ensemble variance is Σ S(Ω_k) ΔΩ. The sum repeats with period 2π/ΔΩ; a profile must be
+shorter. The FFT path evaluates the same sum, and its derivatives, on a grid of spacing
+period/M (M a fast FFT length), which agrees with direct summation to round-off.
+
+`TrackProfile` holds a batch of rail profiles of one track, sampled on a uniform grid with their
+first three derivatives, and evaluates r, r′, r″ at any x by cubic Hermite interpolation (r from
+r and r′, r′ from r′ and r″, r″ from r″ and r‴): the three stay consistent to the interpolation
+error, about (Ωh)⁴/384 of each at wavenumber Ω.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+import scipy.fft
+import scipy.signal
+
+from .psd import PSD
+
+DEFAULT_WAVELENGTHS = (1.0, 80.0)   # m: from rail-scale waves to beyond the 3-span girder
+DEFAULT_TERMS = 1024                # as in the paper
+DEFAULT_DX = 0.05                   # m
+EN13848_D1 = (3.0, 25.0)            # m, wavelength band of the D1 standard deviation
 
 
 def hermite_interpolate(x0, dx, values, slopes, x):
@@ -67,9 +88,18 @@ class TrackProfile:
         self.dx = dx
         self.samples = samples
 
+    spectrum = None   # the Spectrum and phases that generated the profile, when known
+    phases = None
+
     @property
     def batch(self):
         return self.samples.shape[2]
+
+    def exact(self, x, derivative=0):
+        """r (or a derivative) at x by direct summation of the generating cosines: (B, len(x))."""
+        if self.spectrum is None:
+            raise ValueError("this profile was not generated from a spectrum")
+        return self.spectrum.direct(x, self.phases, derivative)
 
     @property
     def n_points(self):
@@ -87,7 +117,10 @@ class TrackProfile:
         """A sub-batch (slice or index array), sharing the grid."""
         if isinstance(index, (int, np.integer)):
             index = [int(index)]
-        return TrackProfile(self.x0, self.dx, self.samples[:, :, index])
+        sub = TrackProfile(self.x0, self.dx, self.samples[:, :, index])
+        if self.spectrum is not None:
+            sub.spectrum, sub.phases = self.spectrum, self.phases[index]
+        return sub
 
     def check_covers(self, lo, hi):
         a, b = self.x_range
@@ -154,3 +187,232 @@ class TrackProfile:
         """A perfectly smooth track (r = 0) over ``x_range``."""
         lo, hi = (float(v) for v in x_range)
         return cls(lo, max(hi - lo, 1.0), np.zeros((4, 2, batch)))
+
+
+# ----------------------------------------------------------------------------- generation
+
+
+class Spectrum:
+    """The discretised spectral representation of a PSD.
+
+    Parameters
+    ----------
+    psd : PSD
+    wavelengths : (float, float)
+        Shortest and longest wavelength in m (default 1 m to 80 m).
+    n_terms : int
+        Number of cosine terms N (default 1024, as in the paper).
+
+    Attributes
+    ----------
+    omega : ndarray (N,)
+        Ω_k in rad/m.
+    amplitude : ndarray (N,)
+        √(2 S(Ω_k) ΔΩ) in m.
+    d_omega : float
+    period : float
+        2π/ΔΩ in m: the length after which every profile repeats.
+    """
+
+    def __init__(self, psd, wavelengths=DEFAULT_WAVELENGTHS, n_terms=DEFAULT_TERMS):
+        if not isinstance(psd, PSD):
+            raise ValueError(f"psd must be a PSD (see vbi_mc.psd), got {type(psd).__name__}")
+        lo_wl, hi_wl = (float(w) for w in wavelengths)
+        if not (0 < lo_wl < hi_wl and math.isfinite(hi_wl)):
+            raise ValueError(f"wavelengths = {wavelengths!r} must be (shortest, longest) with "
+                             "0 < shortest < longest (m)")
+        n = int(n_terms)
+        if n < 1 or n != n_terms:
+            raise ValueError(f"n_terms must be a positive integer, got {n_terms!r}")
+        self.psd = psd
+        self.wavelengths = (lo_wl, hi_wl)
+        self.n_terms = n
+        self.omega_lo = 2 * math.pi / hi_wl
+        self.omega_hi = 2 * math.pi / lo_wl
+        self.d_omega = (self.omega_hi - self.omega_lo) / n
+        self.omega = self.omega_lo + (np.arange(n) + 0.5) * self.d_omega
+        self.amplitude = np.sqrt(2.0 * psd(self.omega) * self.d_omega)
+        self.period = 2 * math.pi / self.d_omega
+
+    @property
+    def variance(self):
+        """Ensemble variance of the generated process, Σ S(Ω_k)ΔΩ, m²."""
+        return float(np.sum(self.amplitude**2) / 2)
+
+    def phases(self, seeds):
+        """Independent uniform phases (B, N), one `numpy.random.Generator` per seed."""
+        return np.stack([np.random.default_rng(sd).uniform(0.0, 2 * math.pi, self.n_terms)
+                         for sd in seeds])
+
+    def direct(self, x, phases, derivative=0):
+        """Σ_k a_k cos(Ω_k x + φ_k) (or its derivative) by direct summation: (B, len(x))."""
+        x = np.atleast_1d(np.asarray(x, dtype=float))
+        out = np.zeros((phases.shape[0], x.size))
+        scale = self.amplitude * self.omega**derivative
+        shift = derivative * math.pi / 2  # d/dx cos(θ) = cos(θ + π/2)
+        for k in range(self.n_terms):
+            out += scale[k] * np.cos(self.omega[k] * x[None, :] + phases[:, k:k + 1] + shift)
+        return out
+
+    def fft_grid(self, x_range, dx=DEFAULT_DX):
+        """Grid (x0, h, n_points, M) for the FFT path over ``x_range`` with spacing h <= dx."""
+        lo, hi = (float(v) for v in x_range)
+        length = hi - lo
+        if not length > 0:
+            raise ValueError(f"x_range = {x_range!r} must be (start, end) with end > start")
+        if length >= self.period:
+            raise ValueError(f"a profile of {length:.1f} m would repeat: the spectral "
+                             f"representation's period is {self.period:.1f} m; raise n_terms or "
+                             "the shortest wavelength")
+        m = scipy.fft.next_fast_len(max(int(math.ceil(self.period / dx)), self.n_terms + 1))
+        h = self.period / m
+        if h > math.pi / self.omega_hi:
+            raise ValueError(f"dx = {dx!r} m does not resolve the shortest wavelength "
+                             f"{self.wavelengths[0]:g} m")
+        n_points = int(math.ceil(length / h - 1e-9)) + 1
+        return lo, h, n_points, m
+
+    def fft(self, x0, h, n_points, m, phases, derivatives=(0, 1, 2, 3)):
+        """The sum and its derivatives on the grid x0 + j·h: (len(derivatives), n_points, B).
+
+        With Ω_k = θ₀ + kΔΩ and ΔΩ·h = 2π/M, Σ c_k e^{iΩ_k(x0 + jh)} = e^{iθ₀jh} Σ c_k
+        e^{iΩ_k x0} e^{2πikj/M}: one inverse FFT per derivative.
+        """
+        arg = self.omega[0] * h * np.arange(n_points)
+        w_re, w_im = np.cos(arg) * m, np.sin(arg) * m      # carrier, with the FFT's 1/M undone
+        out = np.empty((len(derivatives), n_points, phases.shape[0]))
+        block = 64
+        for b0 in range(0, phases.shape[0], block):
+            ph = phases[b0:b0 + block]
+            c = self.amplitude * np.exp(1j * (ph + self.omega * x0))   # (b, N)
+            for i, d in enumerate(derivatives):
+                spec = np.zeros((ph.shape[0], m), dtype=complex)
+                spec[:, :self.n_terms] = c * (1j * self.omega) ** d
+                z = scipy.fft.ifft(spec, axis=1, workers=1, overwrite_x=True)[:, :n_points]
+                out[i, :, b0:b0 + block] = (z.real * w_re - z.imag * w_im).T
+        return out
+
+
+def _seeds(seed, n):
+    if isinstance(seed, np.random.Generator):
+        return list(seed.spawn(n))
+    ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    return list(ss.spawn(n))
+
+
+def generate(psd, x_range, n=1, seed=None, seeds=None, wavelengths=DEFAULT_WAVELENGTHS,
+             n_terms=DEFAULT_TERMS, dx=DEFAULT_DX, method="fft"):
+    """Draw a batch of rail profiles of one track from a PSD.
+
+    Parameters
+    ----------
+    psd : PSD
+    x_range : (float, float)
+        Track coordinates in m the profile must cover (see `vbi_mc.solver.profile_range`).
+    n : int
+        Number of profiles, when ``seeds`` is not given.
+    seed : int, SeedSequence or Generator, optional
+        Spawns one independent stream per profile.
+    seeds : sequence, optional
+        One seed (int or SeedSequence) per profile: profile i depends only on seeds[i], which is
+        how a campaign keeps its results independent of batching.
+    wavelengths, n_terms : see `Spectrum`.
+    dx : float
+        Largest grid spacing in m; the FFT path uses period/M <= dx.
+    method : {"fft", "direct"}
+        The FFT path, or direct summation of the cosines on the same grid (slow; a reference).
+
+    Returns
+    -------
+    TrackProfile
+        Batch of B profiles with their exact harmonics attached (`TrackProfile.exact`).
+    """
+    spectrum = Spectrum(psd, wavelengths, n_terms)
+    if seeds is None:
+        n = int(n)
+        if n < 1:
+            raise ValueError(f"n must be a positive number of profiles, got {n}")
+        seeds = _seeds(seed, n)
+    phases = spectrum.phases(seeds)
+    x0, h, n_points, m = spectrum.fft_grid(x_range, dx)
+    if method == "fft":
+        samples = spectrum.fft(x0, h, n_points, m, phases)
+    elif method == "direct":
+        x = x0 + h * np.arange(n_points)
+        samples = np.stack([spectrum.direct(x, phases, d).T for d in range(4)])
+    else:
+        raise ValueError(f"method = {method!r} is unknown: allowed 'fft', 'direct'")
+    prof = TrackProfile(x0, h, samples)
+    prof.spectrum, prof.phases = spectrum, phases
+    return prof
+
+
+def generate_tracks(psd, x_ranges, n=1, seed=None, **kwargs):
+    """Independent profile batches for several tracks (one spawned stream per track)."""
+    streams = _seeds(seed, len(x_ranges))
+    return [generate(psd, xr, n=n, seed=st, **kwargs) for xr, st in zip(x_ranges, streams,
+                                                                        strict=True)]
+
+
+# ----------------------------------------------------------------------------- quality, plots
+
+
+def quality_index(profile, band=EN13848_D1):
+    """Standard deviation (m) of each profile in a wavelength band (default EN 13848 D1, 3-25 m).
+
+    The record is band-passed with an ideal filter in the Fourier domain (the wavelengths
+    3 < λ <= 25 m kept, the mean removed); returns shape (B,).
+    """
+    lo, hi = (float(b) for b in band)
+    r = profile.samples[0]
+    n = r.shape[0]
+    spec = np.fft.rfft(r - r.mean(axis=0), axis=0)
+    freq = np.fft.rfftfreq(n, profile.dx)               # cycles/m
+    with np.errstate(divide="ignore"):
+        wavelength = np.where(freq > 0, 1.0 / np.where(freq > 0, freq, 1.0), np.inf)
+    keep = (wavelength > lo) & (wavelength <= hi)
+    spec[~keep] = 0.0
+    return np.fft.irfft(spec, n=n, axis=0).std(axis=0)
+
+
+def welch_psd(profile, index=0, segment=None):
+    """Welch estimate of one profile's one-sided PSD: (Ω in rad/m, S in m²/(rad/m))."""
+    r = profile.samples[0][:, index]
+    nper = segment or min(r.size, 4096)
+    f, s = scipy.signal.welch(r, fs=1.0 / profile.dx, nperseg=nper, detrend="constant")
+    return 2 * math.pi * f, s / (2 * math.pi)
+
+
+def plot_profile(profile, psd=None, index=0, ax=None):
+    """Plot one profile (mm against m) and its Welch PSD against the target (paper Fig. 6).
+
+    Returns the matplotlib Figure.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        fig, ax = plt.subplots(1, 2, figsize=(10, 3.6))
+    else:
+        fig = ax[0].figure
+    ax[0].plot(profile.x, profile.samples[0][:, index] * 1e3, lw=0.6)
+    ax[0].set_xlabel("x (m)")
+    ax[0].set_ylabel("irregularity r (mm)")
+    ax[0].set_title("rail profile")
+    w, s = welch_psd(profile, index)
+    sel = w > 0
+    ax[1].loglog(w[sel], s[sel], lw=0.8, label="Welch estimate")
+    if psd is not None:
+        spec = getattr(profile, "spectrum", None)
+        lo, hi = (spec.omega_lo, spec.omega_hi) if spec is not None else (w[sel][0], w[-1])
+        grid = np.geomspace(lo, hi, 200)
+        ax[1].loglog(grid, psd(grid), "k--", lw=1.0, label=f"target {psd!r}")
+        ax[1].set_xlim(lo / 1.5, hi * 1.5)
+    ax[1].set_xlabel("spatial frequency Ω (rad/m)")
+    ax[1].set_ylabel("S(Ω) (m²/(rad/m))")
+    ax[1].legend(fontsize=8)
+    ax[1].set_title("one-sided PSD")
+    fig.tight_layout()
+    return fig
