@@ -425,6 +425,23 @@ class Bridge:
         e, xi = self.locate(x)
         return [(int(e), float(xi))]
 
+    @staticmethod
+    def _fibre_height(fibre, section):
+        """Height in m above the centroid of a fibre given as "top", "bottom" or a number."""
+        if fibre == "bottom":
+            return -section.y_bottom
+        if fibre == "top":
+            return section.y_top
+        if isinstance(fibre, (int, float)) and not isinstance(fibre, bool):
+            y = float(fibre)
+            if not -section.y_bottom <= y <= section.y_top:
+                raise ValueError(f"fibre = {y!r} m is outside the section: allowed "
+                                 f"{-section.y_bottom:g} .. {section.y_top:g} m above the "
+                                 "centroid")
+            return y
+        raise ValueError(f"fibre = {fibre!r} is unknown: allowed 'top', 'bottom' or a height in m "
+                         "above the centroid")
+
     def output_row(self, where, quantity, track=None, fibre="bottom"):
         """Row over all DOFs giving one response quantity at a point.
 
@@ -435,7 +452,8 @@ class Bridge:
         quantity : {"deflection", "torsion", "moment", "stress"}
             Deflection (m, downward positive; at the centroid, or under ``track``), torsional
             rotation (rad), sagging bending moment (N·m) or longitudinal stress (Pa, tension
-            positive) at the ``fibre`` ("top" or "bottom").
+            positive) at the ``fibre`` ("top", "bottom", or a height in m above the centroid,
+            e.g. a tendon's level): σ = −M·y/I.
 
         Curvature-based quantities at an interior node are the mean of the two elements meeting
         there; the Hermite element's end curvature is what its stiffness matrix gives from the
@@ -459,13 +477,7 @@ class Bridge:
                 r[elements.BENDING_DOFS] = -self.youngs_modulus * s.inertia * elements.hermite(
                     xi, ell)[2]
                 if quantity == "stress":
-                    if fibre == "bottom":
-                        r *= s.y_bottom / s.inertia
-                    elif fibre == "top":
-                        r *= -s.y_top / s.inertia
-                    else:
-                        raise ValueError(f"fibre = {fibre!r} is unknown: allowed 'top' or "
-                                         "'bottom'")
+                    r *= -self._fibre_height(fibre, s) / s.inertia
             else:
                 raise ValueError(f"quantity = {quantity!r} is unknown: allowed 'deflection', "
                                  "'torsion', 'moment', 'stress'")

@@ -104,6 +104,50 @@ def cmd_sweep(args):
               + " ".join(f"{t:13.3e}" for t in tors))
 
 
+def cmd_check(args):
+    from . import fatigue, limits
+
+    bridge = _bridge(args.bridge)
+    train = _train(args.train)
+    res = simulate(bridge, Passage(train, args.speed, track=args.track), model=args.model,
+                   dt=args.dt)
+    print(f"{train!r} at {args.speed:g} km/h on track {args.track}, model {args.model}, "
+          f"dt {args.dt:g} s, smooth track")
+    print("\nlongitudinal bending stress (MPa, tension +)")
+    print(f"{'point':>5} {'top min':>9} {'top max':>9} {'bottom min':>11} {'bottom max':>11}")
+    for p in bridge.points:
+        top, bot = res.stress(p, "top") / 1e6, res.stress(p, "bottom") / 1e6
+        print(f"{p:>5} {top.min():9.4f} {top.max():9.4f} {bot.min():11.4f} {bot.max():11.4f}")
+    sn = fatigue.curve(args.detail)
+    y = -(bridge.section_at(bridge.resolve_point("A")).y_bottom - args.cover)
+    print(f"\nfatigue: {sn.name} ({sn.status}); tendon {args.cover:g} m above the bottom "
+          f"fibre, modular ratio {args.modular_ratio:g}, partial factors (1.0, 1.15)")
+    print(f"{'point':>5} {'cycles':>7} {'max range (MPa)':>16} {'damage/passage':>15}")
+    hist_point = None
+    for p in bridge.points:
+        steel = fatigue.steel_stress(res.stress(p, y), args.modular_ratio)
+        ranges, _, counts = fatigue.cycles(steel)
+        d = sn.damage(ranges, counts, partial_factors=(1.0, 1.15))
+        print(f"{p:>5} {counts.sum():7.1f} {ranges.max() / 1e6:16.4f} {d:15.3e}")
+        hist_point = hist_point or p
+    steel = fatigue.steel_stress(res.stress(hist_point, y), args.modular_ratio)
+    ranges, _, counts = fatigue.cycles(steel)
+    edges = np.linspace(0.0, ranges.max() * 1.0001, 9)
+    hist, _ = np.histogram(ranges, bins=edges, weights=counts)
+    print(f"\nrainflow histogram of the tendon stress at {hist_point} (ASTM §5.4.4, half "
+          "residue)")
+    for lo, hi, c in zip(edges[:-1], edges[1:], hist, strict=True):
+        print(f"  {lo / 1e6:7.4f} - {hi / 1e6:7.4f} MPa: {c:6.1f} cycles")
+    table = limits.check(res)
+    print("\ncode checks")
+    print(f"{'code':<11} {'clause':<34} {'quantity':<18} {'location':<28} {'value':>10} "
+          f"{'limit':>10} {'util':>7} ok")
+    for _, r in table.iterrows():
+        print(f"{r.code:<11} {r.clause[:34]:<34} {r.quantity:<18} {r.location[:28]:<28} "
+              f"{float(r.value):10.3e} {float(r.limit):10.3e} {float(r.utilisation):7.4f} "
+              f"{'yes' if r.ok else 'NO'}")
+
+
 def build_parser():
     parser = argparse.ArgumentParser(prog="vbi-mc", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -134,6 +178,20 @@ def build_parser():
     p.add_argument("--track", type=int, default=0)
     p.add_argument("--dt", type=float, default=1e-3, help="s")
     p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("check", help="one passage: stresses, fatigue damage and code checks")
+    p.add_argument("--bridge", default="song_choi_3span")
+    p.add_argument("--train", default="ktx:15", help="ktx[:N[:paper]], hslm:A1..A10 or TOML")
+    p.add_argument("--speed", type=float, default=300.0, help="km/h")
+    p.add_argument("--model", choices=MODELS, default="3d")
+    p.add_argument("--track", type=int, default=0)
+    p.add_argument("--dt", type=float, default=1e-3, help="s")
+    p.add_argument("--detail", default="post-tensioning curved tendons in steel ducts",
+                   help="S-N curve: an EN 1992-1-1 steel or EN1993:<category>")
+    p.add_argument("--cover", type=float, default=0.15, help="tendon height above the bottom "
+                   "fibre, m")
+    p.add_argument("--modular-ratio", type=float, default=5.5, help="E_s / E_c")
+    p.set_defaults(func=cmd_check)
     return parser
 
 

@@ -63,7 +63,10 @@ class Response:
         return self._series(self.bridge.output_row(where, "moment"), self._disp)
 
     def stress(self, where, fibre="bottom"):
-        """Longitudinal bending stress in Pa at the ``"top"`` or ``"bottom"`` fibre (tension +)."""
+        """Longitudinal bending stress in Pa (tension +) at ``"top"``, ``"bottom"`` or a height.
+
+        ``fibre`` may be a height in m above the centroid (a tendon or bar level): σ = −M·y/I.
+        """
         return self._series(self.bridge.output_row(where, "stress", fibre=fibre), self._disp)
 
     def acceleration(self, where, track=None):

@@ -1,0 +1,254 @@
+"""Serviceability limits of the codes, as data, and their evaluation (paper Table 4).
+
+A `Limit` says which code and clause, which quantity, the limit (or limits by speed band), how the
+quantity is evaluated and how sure we are of the number (``status``: "as quoted by the paper",
+"checked", or "verify" for commonly quoted values not read in the primary source; see
+``shared/reference/standards.md`` §3). `measure` turns a `Response` into the quantities, per
+location; `check` compares any such values — one passage, or arrays of many — with the limits
+and returns rows: code, clause, quantity, location, value, limit, utilisation, pass.
+
+Quantities
+----------
+``deflection_ratio``
+    max |v| at a span's mid-span (centroid, as in the paper) divided by the span length.
+``twist_uic``
+    the change of the deck's transverse slope over 3 m, per 1 m transverse, |φ(x+3) − φ(x)|·1 m
+    (the paper's reading of the UIC limit "0.4 mm per 3 m longitudinal and 1 m transverse").
+``deck_twist``
+    EN 1990 A2.4.4.2.2: the twist of a track of gauge s = 1.435 m over 3 m,
+    |s·φ(x+3) − s·φ(x)|, from the deflections under its two rails (v ± s/2·φ).
+``deck_acceleration``
+    max |a| of the vertical deck acceleration at the points, at the centroid and under each
+    track, after a zero-phase low-pass filter at max(30 Hz, 1.5 f₁, f₃).
+``body_acceleration``
+    max |vertical acceleration| of any car body's centre of gravity (passenger comfort).
+
+Twist is evaluated over 3 m windows on both sides of every support (where the deck's rotation is
+restrained and the rotation gradient is largest; off the deck the track is taken as untwisted)
+and centred on every output point.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.signal
+
+GAUGE = 1.435          # m, standard gauge
+TWIST_BASE = 3.0       # m
+
+
+@dataclass(frozen=True)
+class Limit:
+    """One code check.
+
+    Parameters
+    ----------
+    code, clause : str
+    quantity : str
+        One of `QUANTITIES`.
+    limit : float or tuple of (speed_kmh_upper, limit)
+        A single value, or limits by speed band: the first band whose upper speed is >= the
+        train speed applies.
+    unit : str
+    description : str
+        How the value is evaluated, in words.
+    status : str
+    """
+
+    code: str
+    clause: str
+    quantity: str
+    limit: object
+    unit: str
+    description: str
+    status: str
+
+    def __post_init__(self):
+        if self.quantity not in QUANTITIES:
+            raise ValueError(f"Limit quantity {self.quantity!r} is unknown: allowed "
+                             f"{sorted(QUANTITIES)}")
+
+    def value_at(self, speed_kmh=None):
+        """The limit for a train speed (km/h); bands need a speed."""
+        if not isinstance(self.limit, tuple):
+            return float(self.limit)
+        if speed_kmh is None:
+            raise ValueError(f"{self.code} {self.quantity}: the limit depends on speed; give "
+                             "speed_kmh")
+        for upper, value in self.limit:
+            if speed_kmh <= upper:
+                return float(value)
+        return float(self.limit[-1][1])
+
+
+QUANTITIES = ("deflection_ratio", "twist_uic", "deck_twist", "deck_acceleration",
+              "body_acceleration")
+
+DEFAULT_LIMITS = (
+    Limit("UIC", "as quoted in Song & Choi Table 4", "deflection_ratio", 1 / 1700, "-",
+          "max |v| at mid-span / span", "as quoted by the paper"),
+    Limit("UIC", "as quoted in Song & Choi Table 4", "twist_uic", 0.4e-3, "m",
+          "|Δφ| over 3 m × 1 m transverse", "as quoted by the paper"),
+    Limit("Shinkansen", "as quoted in Song & Choi Table 4", "deflection_ratio", 1 / 1800, "-",
+          "max |v| at mid-span / span", "as quoted by the paper"),
+    Limit("EN 1990", "A2.4.4.2.1 (ballasted track)", "deck_acceleration", 3.5, "m/s²",
+          "max |a| low-passed at max(30 Hz, 1.5 f1, f3)", "3.5 checked; cut-off verify"),
+    Limit("EN 1990", "A2.4.4.2.1 (direct fastening)", "deck_acceleration", 5.0, "m/s²",
+          "max |a| low-passed at max(30 Hz, 1.5 f1, f3)", "verify"),
+    Limit("EN 1990", "A2.4.4.2.2", "deck_twist", ((120.0, 4.5e-3), (200.0, 3.0e-3),
+                                                  (math.inf, 1.5e-3)), "m",
+          "twist over 3 m, gauge 1.435 m, by speed band", "verify"),
+    Limit("EN 1990", "A2.4.4.2.3", "deflection_ratio", 1 / 600, "-",
+          "max |v| at mid-span / span", "verify"),
+    Limit("EN 1990", "A2.4.4.3 comfort: very good", "body_acceleration", 1.0, "m/s²",
+          "max |car-body vertical acceleration|", "verify"),
+    Limit("EN 1990", "A2.4.4.3 comfort: good", "body_acceleration", 1.3, "m/s²",
+          "max |car-body vertical acceleration|", "verify"),
+    Limit("EN 1990", "A2.4.4.3 comfort: acceptable", "body_acceleration", 2.0, "m/s²",
+          "max |car-body vertical acceleration|", "verify"),
+)
+
+
+# ----------------------------------------------------------------------------- kernels
+
+
+def lowpass(history, dt, cutoff_hz, order=4):
+    """Zero-phase Butterworth low-pass of histories along axis 0 (time)."""
+    nyquist = 0.5 / dt
+    if not 0 < cutoff_hz < nyquist:
+        raise ValueError(f"cutoff_hz = {cutoff_hz!r} must lie in (0, {nyquist:g}) Hz for "
+                         f"dt = {dt:g} s")
+    sos = scipy.signal.butter(order, cutoff_hz / nyquist, output="sos")
+    return scipy.signal.sosfiltfilt(sos, np.asarray(history, dtype=float), axis=0)
+
+
+def acceleration_cutoff(bridge):
+    """EN 1990 A2.4.4.2.1 frequency limit for deck acceleration: max(30 Hz, 1.5 f₁, f₃)."""
+    f = bridge.frequencies(3)
+    return max(30.0, 1.5 * f[0], f[2])
+
+
+def cross_level(phi, gauge=GAUGE):
+    """Difference of the rail deflections of a track of ``gauge`` for a deck rotation φ (m)."""
+    return gauge * np.asarray(phi, dtype=float)
+
+
+def twist(phi_start, phi_end, gauge=GAUGE):
+    """Twist over a base: change of the cross-level between its two ends (m)."""
+    return cross_level(phi_end, gauge) - cross_level(phi_start, gauge)
+
+
+def twist_windows(bridge, base=TWIST_BASE):
+    """3 m windows (label, x_start, x_end) where twist is evaluated; off-deck ends are None."""
+    from .bridge import SUPPORT_KINDS
+
+    out = []
+    for node, kind in bridge.supports:
+        x = float(bridge.nodes[node])
+        holds_phi = 2 in SUPPORT_KINDS[kind]
+        for lo, hi in ((x - base, x), (x, x + base)):
+            a = None if lo < 0 else lo
+            b = None if hi > bridge.length else hi
+            if (a is None or b is None) and holds_phi:
+                continue  # untwisted track onto a section that cannot rotate: no twist
+            out.append((f"support {x:g} m [{lo:g}, {hi:g}]", a, b))
+    for label, x in bridge.points.items():
+        lo, hi = max(0.0, x - base / 2), min(bridge.length, x + base / 2)
+        out.append((f"{label} [{lo:g}, {hi:g}]", lo, hi))
+    return out
+
+
+# ----------------------------------------------------------------------------- measuring
+
+
+def _peak(a):
+    return np.abs(np.asarray(a)).max(axis=0)
+
+
+def spans(bridge):
+    """(label, mid-span x, span length) of every span between supports."""
+    sup = bridge.support_positions
+    out = []
+    for i, (a, b) in enumerate(zip(sup[:-1], sup[1:], strict=True)):
+        out.append((f"span {i + 1}", 0.5 * (a + b), b - a))
+    return out
+
+
+def measure(res, quantities=QUANTITIES):
+    """The quantities of a `Response`: dict quantity → dict location → value (float, or (B,))."""
+    bridge = res.bridge
+    out = {}
+    if "deflection_ratio" in quantities:
+        out["deflection_ratio"] = {label: _peak(res.deflection(mid)) / span
+                                   for label, mid, span in spans(bridge)}
+    if "twist_uic" in quantities or "deck_twist" in quantities:
+        zero = np.zeros_like(np.asarray(res.torsion(0.0)))
+        uic, deck = {}, {}
+        for label, a, b in twist_windows(bridge):
+            pa = zero if a is None else res.torsion(a)
+            pb = zero if b is None else res.torsion(b)
+            uic[label] = _peak(twist(pa, pb, gauge=1.0))
+            deck[label] = _peak(twist(pa, pb))
+        if "twist_uic" in quantities:
+            out["twist_uic"] = uic
+        if "deck_twist" in quantities:
+            out["deck_twist"] = deck
+    if "deck_acceleration" in quantities:
+        dt = res.t[1] - res.t[0]
+        cut = acceleration_cutoff(bridge)
+        acc = {}
+        for label in bridge.points:
+            for track in (None, *range(len(bridge.tracks))):
+                name = label if track is None else f"{label} track {track}"
+                hist = res.acceleration(label, track)
+                acc[name] = _peak(lowpass(hist, dt, cut)) if res.model != "static" else _peak(hist)
+        out["deck_acceleration"] = acc
+    if "body_acceleration" in quantities and res._vehicle is not None:
+        body = np.abs(np.asarray(res.body_acceleration))
+        out["body_acceleration"] = {"all car bodies": body.max(axis=(0, 1))}
+    return out
+
+
+def check(values, limits=DEFAULT_LIMITS, speed_kmh=None):
+    """Compare measured values with limits.
+
+    Parameters
+    ----------
+    values : dict or Response
+        quantity → location → value (float or array over passages), as `measure` returns; a
+        `Response` is measured first.
+    limits : sequence of Limit
+    speed_kmh : float or array, optional
+        Train speed, for limits given by speed band (default: the response's fastest train).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per limit and location (array values give array cells).
+    """
+    import pandas as pd
+
+    from .response import Response
+
+    if isinstance(values, Response):
+        if speed_kmh is None:
+            speed_kmh = max(p.speed_kmh for p in values.passages)
+        values = measure(values)
+    rows = []
+    for lim in limits:
+        for location, value in values.get(lim.quantity, {}).items():
+            if isinstance(lim.limit, tuple):
+                limit = (np.vectorize(lim.value_at)(speed_kmh) if np.ndim(speed_kmh)
+                         else lim.value_at(speed_kmh))
+            else:
+                limit = lim.value_at()
+            util = np.asarray(value) / limit
+            rows.append(dict(code=lim.code, clause=lim.clause, quantity=lim.quantity,
+                             location=location, value=value, limit=limit, unit=lim.unit,
+                             utilisation=util if np.ndim(util) else float(util),
+                             ok=(util <= 1.0) if np.ndim(util) else bool(util <= 1.0),
+                             status=lim.status))
+    return pd.DataFrame(rows)
