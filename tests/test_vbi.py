@@ -254,3 +254,31 @@ def test_loss_of_contact_is_flagged():
     res = vm.simulate(bridge, vm.Passage(light, 350.0), model="3d", duration=0.5,
                       profiles=[prof])
     assert res.contact_lost
+
+
+def test_point_recording_equals_full_recording():
+    from vbi_mc import limits, psd, track
+
+    bridge = vm.bridges.song_choi_3span()
+    p = vm.Passage(vm.trains.ktx(15), 300.0)
+    lo, hi = vm.solver.profile_range(bridge, p, duration=1.5)
+    prof = track.generate(psd.SNCF(), (lo - 1, hi + 1), n=2, seed=3)
+    points = ["A", "B", "C", 30.0, *[x for _, a, b in limits.twist_windows(bridge)
+                                      for x in (a, b) if x is not None]]
+    full = vm.simulate(bridge, p, duration=1.5, profiles=[prof])
+    part = vm.simulate(bridge, p, duration=1.5, profiles=[prof], record_points=points,
+                       record_fibres=("top", "bottom", -1.6))
+    for get in (lambda r: r.deflection("B"), lambda r: r.deflection(30.0, track=1),
+                lambda r: r.torsion("C"), lambda r: r.stress("A", "top"),
+                lambda r: r.stress("A", -1.6), lambda r: r.acceleration("B", track=0)):
+        np.testing.assert_allclose(get(part), get(full), rtol=1e-10,
+                                   atol=1e-12 * np.abs(get(full)).max())
+    np.testing.assert_allclose(part.min_contact_force(), full.min_contact_force(), rtol=1e-10)
+    np.testing.assert_allclose(part.max_unloading_ratio(), full.max_unloading_ratio(),
+                               rtol=1e-10)
+    np.testing.assert_allclose(part.peak_body_acceleration(), full.peak_body_acceleration(),
+                               rtol=1e-10)
+    a, b = limits.check(full), limits.check(part)
+    np.testing.assert_allclose(np.stack(a.value), np.stack(b.value), rtol=1e-9)
+    with pytest.raises(ValueError, match="not recorded"):
+        part.deflection(40.0)

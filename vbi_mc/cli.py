@@ -7,6 +7,7 @@ status 2; anything else is a bug and keeps its traceback.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 import numpy as np
@@ -148,6 +149,58 @@ def cmd_check(args):
               f"{'yes' if r.ok else 'NO'}")
 
 
+def cmd_run(args):
+    from . import campaign
+
+    camp = campaign.load(args.campaign, batch_size=args.batch_size)
+    if args.jobs < 1:
+        raise UserError(f"--jobs {args.jobs} is not allowed: at least 1")
+    if args.backend != "dask" and (args.scheduler or args.workers):
+        raise UserError("--scheduler and --workers need --backend dask")
+    n_cases = len(camp.cases())
+    print(f"campaign {camp.name!r}: {n_cases} cases x {camp.profiles_per_case} profiles = "
+          f"{n_cases * camp.profiles_per_case} passages, model {camp.model}, dt {camp.dt:g} s, "
+          f"backend {args.backend}", file=sys.stderr)
+    out = campaign.run(camp, out=args.out, jobs=args.jobs, backend=args.backend,
+                       scheduler=args.scheduler, workers=args.workers,
+                       progress=not args.quiet, fresh=args.fresh)
+    import json
+
+    meta = json.loads((out / "meta.json").read_text())
+    print(f"results: {out / 'runs.parquet'} ({meta['n_passages']} passages, "
+          f"{meta['wall_s']:.1f} s, {meta['passages_per_s'] or 0:.1f} passages/s)")
+
+
+def cmd_summary(args):
+    import json
+    from pathlib import Path
+
+    import pandas as pd
+
+    from . import reliability
+
+    out = Path(args.results)
+    runs_file = out / "runs.parquet"
+    if not runs_file.exists():
+        raise UserError(f"{out}: no runs.parquet (run the campaign first)")
+    runs = pd.read_parquet(runs_file)
+    meta = json.loads((out / "meta.json").read_text()) if (out / "meta.json").exists() else {}
+    design = meta.get("design", "grid_mc")
+    lim = reliability.limit_table(runs, design=design, method=args.method)
+    peaks = reliability.peak_table(runs)
+    lim.to_csv(out / "summary_limits.csv", index=False)
+    peaks.to_csv(out / "summary_peaks.csv", index=False)
+    pd.set_option("display.width", 160)
+    print(f"{meta.get('campaign', out.name)}: {len(runs)} passages")
+    cols = ["limit", "n", "k", "p", "p_low", "p_high", "beta", "max_utilisation",
+            "utilisation_return_10000", "n_for_target_cov"]
+    print(lim[cols].to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+    print()
+    cols = ["quantity", "mean", "p95", "max", "fit", "return_10000"]
+    print(peaks[cols].to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+    print(f"\nwritten: {out / 'summary_limits.csv'}, {out / 'summary_peaks.csv'}")
+
+
 def build_parser():
     parser = argparse.ArgumentParser(prog="vbi-mc", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -192,6 +245,24 @@ def build_parser():
                    "fibre, m")
     p.add_argument("--modular-ratio", type=float, default=5.5, help="E_s / E_c")
     p.set_defaults(func=cmd_check)
+
+    p = sub.add_parser("run", help="run a Monte Carlo campaign file")
+    p.add_argument("campaign", help="campaign TOML file")
+    p.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="joblib workers")
+    p.add_argument("--backend", choices=("loky", "dask"), default="loky")
+    p.add_argument("--scheduler", help="dask scheduler address (default: a local cluster)")
+    p.add_argument("--workers", type=int, help="dask local cluster workers")
+    p.add_argument("--batch-size", type=int, help="profiles per solve (overrides the file)")
+    p.add_argument("--out", help="results directory (default results/<campaign>)")
+    p.add_argument("--fresh", action="store_true", help="discard earlier results, do not resume")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("summary", help="reliability statistics of a campaign's results")
+    p.add_argument("results", help="results directory")
+    p.add_argument("--method", choices=("exact", "wilson"), default="exact",
+                   help="binomial interval")
+    p.set_defaults(func=cmd_summary)
     return parser
 
 
@@ -203,6 +274,10 @@ def main(argv=None):
     except (UserError, ValueError) as exc:
         print(f"vbi-mc: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("\nvbi-mc: interrupted; finished batches are kept and a rerun resumes",
+              file=sys.stderr)
+        return 130
     return 0
 
 

@@ -56,6 +56,8 @@ class Limit:
     description : str
         How the value is evaluated, in words.
     status : str
+    key : str
+        Short name used in result tables (``limit_<key>_utilisation``).
     """
 
     code: str
@@ -65,6 +67,7 @@ class Limit:
     unit: str
     description: str
     status: str
+    key: str = ""
 
     def __post_init__(self):
         if self.quantity not in QUANTITIES:
@@ -89,26 +92,27 @@ QUANTITIES = ("deflection_ratio", "twist_uic", "deck_twist", "deck_acceleration"
 
 DEFAULT_LIMITS = (
     Limit("UIC", "as quoted in Song & Choi Table 4", "deflection_ratio", 1 / 1700, "-",
-          "max |v| at mid-span / span", "as quoted by the paper"),
+          "max |v| at mid-span / span", "as quoted by the paper", key="uic_deflection"),
     Limit("UIC", "as quoted in Song & Choi Table 4", "twist_uic", 0.4e-3, "m",
-          "|Δφ| over 3 m × 1 m transverse", "as quoted by the paper"),
+          "|Δφ| over 3 m × 1 m transverse", "as quoted by the paper", key="uic_twist"),
     Limit("Shinkansen", "as quoted in Song & Choi Table 4", "deflection_ratio", 1 / 1800, "-",
-          "max |v| at mid-span / span", "as quoted by the paper"),
+          "max |v| at mid-span / span", "as quoted by the paper", key="shinkansen_deflection"),
     Limit("EN 1990", "A2.4.4.2.1 (ballasted track)", "deck_acceleration", 3.5, "m/s²",
-          "max |a| low-passed at max(30 Hz, 1.5 f1, f3)", "3.5 checked; cut-off verify"),
+          "max |a| low-passed at max(30 Hz, 1.5 f1, f3)", "3.5 checked; cut-off verify",
+          key="en1990_deck_acc_ballasted"),
     Limit("EN 1990", "A2.4.4.2.1 (direct fastening)", "deck_acceleration", 5.0, "m/s²",
-          "max |a| low-passed at max(30 Hz, 1.5 f1, f3)", "verify"),
+          "max |a| low-passed at max(30 Hz, 1.5 f1, f3)", "verify", key="en1990_deck_acc_direct"),
     Limit("EN 1990", "A2.4.4.2.2", "deck_twist", ((120.0, 4.5e-3), (200.0, 3.0e-3),
                                                   (math.inf, 1.5e-3)), "m",
-          "twist over 3 m, gauge 1.435 m, by speed band", "verify"),
+          "twist over 3 m, gauge 1.435 m, by speed band", "verify", key="en1990_deck_twist"),
     Limit("EN 1990", "A2.4.4.2.3", "deflection_ratio", 1 / 600, "-",
-          "max |v| at mid-span / span", "verify"),
+          "max |v| at mid-span / span", "verify", key="en1990_deflection_l600"),
     Limit("EN 1990", "A2.4.4.3 comfort: very good", "body_acceleration", 1.0, "m/s²",
-          "max |car-body vertical acceleration|", "verify"),
+          "max |car-body vertical acceleration|", "verify", key="en1990_comfort_very_good"),
     Limit("EN 1990", "A2.4.4.3 comfort: good", "body_acceleration", 1.3, "m/s²",
-          "max |car-body vertical acceleration|", "verify"),
+          "max |car-body vertical acceleration|", "verify", key="en1990_comfort_good"),
     Limit("EN 1990", "A2.4.4.3 comfort: acceptable", "body_acceleration", 2.0, "m/s²",
-          "max |car-body vertical acceleration|", "verify"),
+          "max |car-body vertical acceleration|", "verify", key="en1990_comfort_acceptable"),
 )
 
 
@@ -207,8 +211,7 @@ def measure(res, quantities=QUANTITIES):
                 acc[name] = _peak(lowpass(hist, dt, cut)) if res.model != "static" else _peak(hist)
         out["deck_acceleration"] = acc
     if "body_acceleration" in quantities and res._vehicle is not None:
-        body = np.abs(np.asarray(res.body_acceleration))
-        out["body_acceleration"] = {"all car bodies": body.max(axis=(0, 1))}
+        out["body_acceleration"] = {"all car bodies": res.peak_body_acceleration()}
     return out
 
 

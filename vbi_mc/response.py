@@ -1,9 +1,13 @@
 """The result of a simulation: histories of the bridge (and vehicles) with named accessors.
 
-Bridge quantities are linear in the stored generalised coordinates (modal coordinates, or nodal
-DOFs for the static model), so any quantity at any x is computed on request from one output row.
-Arrays have shape (n_t,) for a single passage and (n_t, B) for a batch of B track profiles.
+Bridge quantities are linear in the generalised coordinates, so they come from output rows
+(`Bridge.output_row`). A `Response` keeps either
 
+* the modal (or nodal) coordinates of every step — any quantity at any x is then available; or
+* only the output rows of chosen points (``simulate(..., record_points=[...])``), which keeps
+  the memory of a large batch to a few channels per point.
+
+Arrays have shape (n_t,) for a single passage and (n_t, B) for a batch of B track profiles.
 Units: deflection m (downward positive), torsional rotation rad, moment N·m (sagging positive),
 stress Pa (tension positive), acceleration m/s² (downward positive), force N, time s.
 """
@@ -11,6 +15,92 @@ stress Pa (tension positive), acceleration m/s² (downward positive), force N, t
 from __future__ import annotations
 
 import numpy as np
+
+
+def _key_x(x):
+    return round(float(x), 9)
+
+
+class ModalStore:
+    """Histories of the generalised coordinates q = basis·η: (n_t, n, B) each."""
+
+    def __init__(self, bridge, basis, disp, acc):
+        self.bridge, self.basis, self.disp, self.acc = bridge, basis, disp, acc
+
+    @property
+    def batch(self):
+        return self.disp.shape[2]
+
+    def series(self, kind, quantity, where, track=None, fibre="bottom"):
+        store = self.disp if kind == "disp" else self.acc
+        if store is None:
+            return np.zeros((self.disp.shape[0], self.batch))
+        row = self.bridge.output_row(where, quantity, track, fibre) @ self.basis
+        return np.einsum("tmb,m->tb", store, row)
+
+
+class PointStore:
+    """Histories of the output rows of chosen points only.
+
+    Recorded at every x: deflection, torsion, moment and stress at each fibre (displacement
+    rows), and the deflection and torsion accelerations; under a track, v + e·φ is formed from
+    the centroid rows (the rail row is exactly that combination).
+    """
+
+    QUANTITIES = ("deflection", "torsion", "moment")
+
+    def __init__(self, bridge, xs, fibres=("top", "bottom")):
+        self.bridge = bridge
+        self.xs = sorted({_key_x(bridge.resolve_point(w)) for w in xs})
+        self.fibres = tuple(fibres)
+        self.disp_keys = []
+        for x in self.xs:
+            self.disp_keys += [(q, x, None) for q in self.QUANTITIES]
+            self.disp_keys += [("stress", x, f) for f in self.fibres]
+        self.acc_keys = [(q, x, None) for x in self.xs for q in ("deflection", "torsion")]
+        self.disp_index = {k: i for i, k in enumerate(self.disp_keys)}
+        self.acc_index = {k: i for i, k in enumerate(self.acc_keys)}
+        self.disp = self.acc = None
+
+    def rows(self, basis):
+        """Output rows in the coordinates of ``basis``: (n_disp, n), (n_acc, n)."""
+        def row(key):
+            q, x, f = key
+            return self.bridge.output_row(x, q, None, "bottom" if f is None else f)
+
+        disp = np.array([row(k) for k in self.disp_keys]) @ basis
+        acc = np.array([row(k) for k in self.acc_keys]) @ basis
+        return disp, acc
+
+    def allocate(self, n_t, batch):
+        self.disp = np.zeros((n_t, len(self.disp_keys), batch))
+        self.acc = np.zeros((n_t, len(self.acc_keys), batch))
+
+    @property
+    def batch(self):
+        return self.disp.shape[2]
+
+    def _get(self, index, key):
+        if key not in index:
+            q, x, f = key
+            extra = f" at fibre {f!r}" if q == "stress" else ""
+            raise ValueError(f"{q}{extra} at x = {x:g} m was not recorded: recorded points "
+                             f"{self.xs} (fibres {list(self.fibres)}); pass them in "
+                             "record_points / record_fibres")
+        return index[key]
+
+    def series(self, kind, quantity, where, track=None, fibre="bottom"):
+        x = _key_x(self.bridge.resolve_point(where))
+        store, index = (self.disp, self.disp_index) if kind == "disp" else (self.acc,
+                                                                            self.acc_index)
+        if quantity == "deflection":
+            out = store[:, self._get(index, ("deflection", x, None))]
+            if track is not None:
+                e = self.bridge.track_eccentricity(track)
+                out = out + e * store[:, self._get(index, ("torsion", x, None))]
+            return out
+        key = (quantity, x, fibre if quantity == "stress" else None)
+        return store[:, self._get(index, key)]
 
 
 class Response:
@@ -27,64 +117,63 @@ class Response:
         Number of track-profile realisations B.
     """
 
-    def __init__(self, t, bridge, passages, model, basis, disp, acc, axles, vehicle=None):
+    def __init__(self, t, bridge, passages, model, store, axles, vehicle=None):
         self.t = t
         self.bridge = bridge
         self.passages = passages
         self.model = model
-        self._basis = basis
-        self._disp = disp
-        self._acc = acc
+        self._store = store
         self._axles = axles
         self._vehicle = vehicle
 
     @property
     def batch(self):
-        return self._disp.shape[2]
+        return self._store.batch
 
-    def _squeeze(self, a):
+    @staticmethod
+    def _squeeze(a):
+        a = np.asarray(a)
         return a[..., 0] if a.shape[-1] == 1 else a
-
-    def _series(self, row, store):
-        coeffs = row @ self._basis
-        return self._squeeze(np.einsum("tmb,m->tb", store, coeffs))
 
     # ----------------------------------------------------------------------------- bridge
     def deflection(self, where, track=None):
         """Vertical deflection in m at a point label or x: at the centroid, or under ``track``."""
-        return self._series(self.bridge.output_row(where, "deflection", track), self._disp)
+        return self._squeeze(self._store.series("disp", "deflection", where, track))
 
     def torsion(self, where):
         """Torsional rotation in rad (positive when a load on a positive-e track makes it so)."""
-        return self._series(self.bridge.output_row(where, "torsion"), self._disp)
+        return self._squeeze(self._store.series("disp", "torsion", where))
 
     def moment(self, where):
         """Sagging bending moment in N·m."""
-        return self._series(self.bridge.output_row(where, "moment"), self._disp)
+        return self._squeeze(self._store.series("disp", "moment", where))
 
     def stress(self, where, fibre="bottom"):
         """Longitudinal bending stress in Pa (tension +) at ``"top"``, ``"bottom"`` or a height.
 
         ``fibre`` may be a height in m above the centroid (a tendon or bar level): σ = −M·y/I.
         """
-        return self._series(self.bridge.output_row(where, "stress", fibre=fibre), self._disp)
+        return self._squeeze(self._store.series("disp", "stress", where, fibre=fibre))
 
     def acceleration(self, where, track=None):
         """Vertical deck acceleration in m/s² at the centroid, or under ``track``."""
-        row = self.bridge.output_row(where, "deflection", track)
-        if self._acc is None:  # the static model has no inertia
-            return self._squeeze(np.zeros((self.t.size, self.batch)))
-        return self._series(row, self._acc)
+        return self._squeeze(self._store.series("acc", "deflection", where, track))
 
     def displacements(self):
         """Nodal DOF histories (n_t, n_dof[, B]) in the order (v, θ, φ) per node."""
-        return self._squeeze(np.einsum("tmb,dm->tdb", self._disp, self._basis))
+        if not isinstance(self._store, ModalStore):
+            raise ValueError("nodal histories were not recorded (record_points was given)")
+        s = self._store
+        return self._squeeze(np.einsum("tmb,dm->tdb", s.disp, s.basis))
 
     # ----------------------------------------------------------------------------- vehicles
-    def _need_vehicle(self):
+    def _need_vehicle(self, key=None):
         if self._vehicle is None:
             raise ValueError("this response has no vehicle: use model '2d' or '3d' with a train "
                              "that has a vehicle model")
+        if key is not None and key not in self._vehicle:
+            raise ValueError(f"{key} was not recorded (record_points keeps only peaks of the "
+                             "vehicle outputs)")
         return self._vehicle
 
     @property
@@ -100,35 +189,67 @@ class Response:
     @property
     def contact_force(self):
         """Wheel-rail force of every coupled axle, N: (n_t, n_axles[, B])."""
-        return self._squeeze(self._need_vehicle()["contact_force"])
+        return self._squeeze(self._need_vehicle("contact_force")["contact_force"])
 
     @property
     def unloading_ratio(self):
         """Wheel unloading ΔQ/Q = (Q_static − Q)/Q_static of every coupled axle."""
-        f = self._need_vehicle()["contact_force"]
+        f = self._need_vehicle("contact_force")["contact_force"]
         q = self._axles.load[self._axles.coupled][None, :, None]
         return self._squeeze((q - f) / q)
 
     @property
     def contact_lost(self):
         """True if any axle's wheel-rail force dropped to zero or below (contact assumed kept)."""
-        return bool(np.any(self._need_vehicle()["contact_force"] <= 0.0))
+        v = self._need_vehicle()
+        f = v["contact_force"] if "contact_force" in v else v["min_force_on_bridge"]
+        return bool(np.any(f <= 0.0))
+
+    def _on_bridge(self):
+        ax = self._axles
+        x = ax.positions(self.t)[:, ax.coupled]
+        return ax.on_bridge(x)
+
+    def min_contact_force(self):
+        """Smallest wheel-rail force of any axle while on the bridge, N (float or (B,))."""
+        v = self._need_vehicle()
+        if "min_force_on_bridge" in v:
+            return self._squeeze(v["min_force_on_bridge"].min(axis=0))
+        f = np.where(self._on_bridge()[..., None], v["contact_force"], np.inf)
+        return self._squeeze(f.min(axis=(0, 1)))
+
+    def max_unloading_ratio(self):
+        """Largest ΔQ/Q of any axle while on the bridge (float or (B,))."""
+        v = self._need_vehicle()
+        if "max_unloading_on_bridge" in v:
+            return self._squeeze(v["max_unloading_on_bridge"].max(axis=0))
+        q = self._axles.load[self._axles.coupled][None, :, None]
+        ratio = np.where(self._on_bridge()[..., None], (q - v["contact_force"]) / q, -np.inf)
+        return self._squeeze(ratio.max(axis=(0, 1)))
 
     @property
     def body_acceleration(self):
         """Vertical acceleration of each car body's centre of gravity, m/s² (n_t, n_bodies[, B])."""
-        v = self._need_vehicle()
+        v = self._need_vehicle("z_acc")
         return self._squeeze(np.einsum("tdb,kd->tkb", v["z_acc"], v["body_rows"]))
+
+    def peak_body_acceleration(self):
+        """Largest |vertical acceleration| of any car body's centre of gravity, m/s²."""
+        v = self._need_vehicle()
+        if "peak_body_acceleration" in v:
+            return self._squeeze(v["peak_body_acceleration"])
+        return self._squeeze(np.abs(np.einsum("tdb,kd->tkb", v["z_acc"],
+                                              v["body_rows"])).max(axis=(0, 1)))
 
     @property
     def vehicle_dofs(self):
         """Vehicle DOF histories from static equilibrium, m or rad: (n_t, n_dof[, B])."""
-        return self._squeeze(self._need_vehicle()["z"])
+        return self._squeeze(self._need_vehicle("z")["z"])
 
     @property
     def vehicle_accelerations(self):
         """Vehicle DOF accelerations, m/s² or rad/s²: (n_t, n_dof[, B])."""
-        return self._squeeze(self._need_vehicle()["z_acc"])
+        return self._squeeze(self._need_vehicle("z_acc")["z_acc"])
 
     @property
     def vehicle_labels(self):

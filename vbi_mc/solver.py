@@ -48,7 +48,7 @@ import scipy.linalg
 
 from . import elements
 from .bridge import Bridge
-from .response import Response
+from .response import ModalStore, PointStore, Response
 from .track import TrackProfile, hermite_interpolate
 from .units import G
 from .vehicles import Train
@@ -170,10 +170,14 @@ def _time_grid(bridge, passages, dt, duration, approach, run_out):
 
 
 def profile_range(bridge, passage, dt=1e-3, duration=None, approach_length=None,
-                  run_out=DEFAULT_RUN_OUT):
-    """Track x-range (m) a passage's axles cover during a simulation with these settings."""
+                  run_out=DEFAULT_RUN_OUT, passages=None):
+    """Track x-range (m) a passage's axles cover during a simulation with these settings.
+
+    ``passages``: all the passages of that simulation (they set its start and end), when
+    there are several.
+    """
     approach = DEFAULT_APPROACH if approach_length is None else approach_length
-    t = _time_grid(bridge, [passage], dt, duration, approach, run_out)
+    t = _time_grid(bridge, passages or [passage], dt, duration, approach, run_out)
     axles = _Axles(bridge, [passage], "3d")
     x = axles.positions(t[[0, -1]])
     return float(x.min()), float(x.max())
@@ -316,7 +320,8 @@ class _Profiles:
 
 
 def simulate(bridge, passages, model="3d", dt=1e-3, duration=None, profiles=None,
-             approach_length=None, run_out=DEFAULT_RUN_OUT, n_modes=None):
+             approach_length=None, run_out=DEFAULT_RUN_OUT, n_modes=None, record_points=None,
+             record_fibres=("top", "bottom")):
     """Simulate one or more train passages over a bridge.
 
     Parameters
@@ -341,6 +346,14 @@ def simulate(bridge, passages, model="3d", dt=1e-3, duration=None, profiles=None
         not given.
     n_modes : int, optional
         Number of bridge modes kept; default all (the full finite-element solution).
+    record_points : sequence of str or float, optional
+        Keep only the histories at these points (labels or x): deflection, torsion, moment,
+        stress at ``record_fibres`` and deck accelerations, and of the vehicles only the peaks
+        (car-body acceleration, contact force and unloading while on the bridge). Memory then
+        grows with the number of points, not of bridge modes. Default: keep everything.
+    record_fibres : sequence
+        Fibres recorded with ``record_points``: "top", "bottom" or heights in m above the
+        centroid.
 
     Returns
     -------
@@ -380,9 +393,13 @@ def simulate(bridge, passages, model="3d", dt=1e-3, duration=None, profiles=None
             approach = 0.0
     t = _time_grid(bridge, passages, dt, duration, approach, float(run_out))
     axles = _Axles(bridge, passages, model)
+    points = None
+    if record_points is not None:
+        points = PointStore(bridge, list(record_points), tuple(record_fibres))
     if model == "static":
-        return _static(bridge, passages, axles, t, model)
-    return _Integrator(bridge, passages, axles, t, model, profiles, approach, n_modes).run()
+        return _static(bridge, passages, axles, t, model, points)
+    integ = _Integrator(bridge, passages, axles, t, model, profiles, approach, n_modes)
+    return integ.run(None if points is None else _PointRecorder(points))
 
 
 def _load_rows(bridge, axles, x):
@@ -392,7 +409,7 @@ def _load_rows(bridge, axles, x):
     return e, rows
 
 
-def _static(bridge, passages, axles, t, model):
+def _static(bridge, passages, axles, t, model, points=None):
     x = axles.positions(t)
     on = axles.on_bridge(x)
     e, rows = _load_rows(bridge, axles, x)
@@ -402,8 +419,14 @@ def _static(bridge, passages, axles, t, model):
     steps = np.broadcast_to(np.arange(t.size)[:, None, None], dofs.shape)
     np.add.at(loads, (steps, dofs), contrib)
     q = loads @ bridge.flexibility  # flexibility is symmetric
-    return Response(t=t, bridge=bridge, passages=passages, model=model,
-                    basis=np.eye(bridge.n_dof), disp=q[:, :, None], acc=None, axles=axles)
+    if points is None:
+        store = ModalStore(bridge, np.eye(bridge.n_dof), q[:, :, None], None)
+    else:
+        store = points
+        rows, _ = store.rows(np.eye(bridge.n_dof))
+        store.allocate(t.size, 1)
+        store.disp[:, :, 0] = q @ rows.T
+    return Response(t, bridge, passages, model, store, axles)
 
 
 # ----------------------------------------------------------------------------- time integration
@@ -709,9 +732,69 @@ class _FullRecorder:
                            z_acc=np.einsum("dn,tnb->tdb", psi, self.zeta_a),
                            contact_force=self.force, labels=integ.veh.labels,
                            body_rows=integ.veh.body_rows)
-        return Response(t=integ.t, bridge=integ.bridge, passages=integ.passages,
-                        model=integ.model, basis=integ.phi, disp=self.disp, acc=self.acc,
-                        axles=integ.axles, vehicle=vehicle)
+        store = ModalStore(integ.bridge, integ.phi, self.disp, self.acc)
+        return Response(integ.t, integ.bridge, integ.passages, integ.model, store, integ.axles,
+                        vehicle)
+
+
+class _PointRecorder:
+    """Keeps the output rows of chosen points and the peaks of the vehicle outputs.
+
+    The modal coordinates of a chunk are buffered and turned into point histories in one
+    product at the chunk's end; memory is O(n_t·points·B) and O(chunk·modes·B).
+    """
+
+    def __init__(self, store):
+        self.store = store
+
+    def begin(self, integ):
+        self.integ = integ
+        nt, nv, B = integ.t.size, integ.veh.n, integ.batch
+        self.rows_disp, self.rows_acc = self.store.rows(integ.phi)
+        self.store.allocate(nt, B)
+        self.vehicle = None
+        if nv:
+            self.body = integ.veh.body_rows @ integ.veh.psi       # (n_bodies, nv)
+            self.vehicle = dict(labels=integ.veh.labels,
+                                min_force_on_bridge=np.full((nt, B), np.inf),
+                                max_unloading_on_bridge=np.full((nt, B), -np.inf),
+                                peak_body_acceleration=np.zeros(B))
+
+    def chunk_begin(self, k0, k1, ch):
+        integ = self.integ
+        nc, nb, nv, B = k1 - k0, integ.nb, integ.veh.n, integ.batch
+        self.k0, self.k1, self.ch = k0, k1, ch
+        self.eta = np.empty((nc, nb, B))
+        self.eta_a = np.empty((nc, nb, B))
+        self.zeta_a = np.empty((nc, nv, B)) if nv else None
+
+    def record(self, i, u, u_v, u_a, force):
+        nb = self.integ.nb
+        self.eta[i] = u[:nb]
+        self.eta_a[i] = u_a[:nb]
+        if self.zeta_a is not None:
+            self.zeta_a[i] = u_a[nb:]
+            n = 0 if force is None else int(self.ch.mask[i].sum())
+            if n:
+                f = force[:n]
+                k = self.k0 + i
+                self.vehicle["min_force_on_bridge"][k] = f.min(axis=0)
+                q = self.ch.load[i][:n]
+                self.vehicle["max_unloading_on_bridge"][k] = ((q - f) / q).max(axis=0)
+
+    def chunk_end(self):
+        sl = slice(self.k0, self.k1)
+        self.store.disp[sl] = np.matmul(self.rows_disp, self.eta)
+        self.store.acc[sl] = np.matmul(self.rows_acc, self.eta_a)
+        if self.zeta_a is not None:
+            body = np.abs(np.matmul(self.body, self.zeta_a)).max(axis=(0, 1))
+            np.maximum(self.vehicle["peak_body_acceleration"], body,
+                       out=self.vehicle["peak_body_acceleration"])
+
+    def finish(self):
+        integ = self.integ
+        return Response(integ.t, integ.bridge, integ.passages, integ.model, self.store,
+                        integ.axles, self.vehicle)
 
 
 # ----------------------------------------------------------------------------- rigid track

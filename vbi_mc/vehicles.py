@@ -203,6 +203,35 @@ class Vehicle:
         return (sum(b.mass for b in self.bodies)
                 + sum(g.mass + g.unsprung_mass * len(g.axle_offsets) for g in self.bogies))
 
+    SCALABLE = ("body_mass", "primary_stiffness", "secondary_stiffness", "primary_damping",
+                "secondary_damping", "bogie_mass", "unsprung_mass")
+
+    def scaled(self, **factors):
+        """The same vehicle with properties multiplied by factors (for uncertainty studies).
+
+        Keys: ``body_mass`` (mass and pitch inertia of every car body), ``bogie_mass`` (frame
+        mass and pitch inertia), ``unsprung_mass``, ``primary_stiffness``,
+        ``primary_damping``, ``secondary_stiffness``, ``secondary_damping``.
+        """
+        unknown = sorted(set(factors) - set(self.SCALABLE))
+        if unknown:
+            raise ValueError(f"unknown vehicle factors {unknown}: allowed {list(self.SCALABLE)}")
+        for k, f in factors.items():
+            if not (math.isfinite(float(f)) and float(f) > 0):
+                raise ValueError(f"vehicle factor {k} = {f!r} must be positive")
+        f = {k: float(factors.get(k, 1.0)) for k in self.SCALABLE}
+        bogies = tuple(replace(
+            b, mass=b.mass * f["bogie_mass"], pitch_inertia=b.pitch_inertia * f["bogie_mass"],
+            unsprung_mass=b.unsprung_mass * f["unsprung_mass"],
+            primary_stiffness=b.primary_stiffness * f["primary_stiffness"],
+            primary_damping=b.primary_damping * f["primary_damping"],
+            secondary_stiffness=b.secondary_stiffness * f["secondary_stiffness"],
+            secondary_damping=b.secondary_damping * f["secondary_damping"]) for b in self.bogies)
+        bodies = tuple(replace(b, mass=b.mass * f["body_mass"],
+                               pitch_inertia=b.pitch_inertia * f["body_mass"])
+                       for b in self.bodies)
+        return Vehicle(bogies, bodies)
+
     @cached_property
     def matrices(self) -> VehicleMatrices:
         return assemble(self)
@@ -355,6 +384,24 @@ class Train:
             raise ValueError(f"axle load must be a positive force in N, got {load!r}")
         return replace(self, static_loads=np.full(self.n_axles, load),
                        load_reading="prescribed" if self.vehicle is not None else "forces")
+
+    def scaled(self, load_factor=1.0, **vehicle_factors):
+        """The train with scaled vehicle properties (see `Vehicle.scaled`) and static loads.
+
+        Loads from the masses are recomputed from the scaled masses; prescribed loads and moving
+        forces are multiplied by ``load_factor``.
+        """
+        if self.vehicle is None:
+            if vehicle_factors:
+                raise ValueError(f"{self.name} has no vehicle model to scale "
+                                 f"({sorted(vehicle_factors)})")
+            return replace(self, static_loads=self.static_loads * float(load_factor))
+        vehicle = self.vehicle.scaled(**vehicle_factors)
+        if self.load_reading == "masses":
+            loads = vehicle.static_wheel_loads * float(load_factor)
+        else:
+            loads = self.static_loads * float(load_factor)
+        return replace(self, vehicle=vehicle, static_loads=loads)
 
     def as_moving_forces(self):
         """The same axles and loads, without the vehicle."""

@@ -1,0 +1,212 @@
+"""Campaign engine: validation, reproducibility across execution settings, resume."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from vbi_mc import campaign, cli
+
+BASE = """\
+[campaign]
+name = "tiny"
+seed = 11
+model = "3d"
+dt = 0.002
+batch_size = 64
+
+[bridge]
+builtin = "song_choi_3span"
+
+[train]
+kind = "ktx"
+n_passenger = 3
+
+[second_train]
+track = 1
+
+[sampling]
+speeds_kmh = [320.0]
+dx_m = [0.0, 37.5]
+profiles_per_case = 5
+
+[uncertain.bridge]
+damping_ratio = { dist = "uniform", loc = 0.03, scale = 0.04 }
+
+[track]
+psd = "sncf"
+approach_m = 30
+
+[outputs]
+points = ["A", "B", "C"]
+histories = [[1, 2]]
+
+[[fatigue.detail]]
+name = "tendon_A"
+point = "A"
+height_m = -1.6
+curve = "post-tensioning curved tendons in steel ducts"
+modular_ratio = 5.5
+"""
+
+
+def write(tmp_path, text, name="c.toml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+INVALID = [
+    (BASE.replace('model = "3d"', 'model = "4d"'), r"\[campaign\] model = '4d'.*allowed"),
+    (BASE.replace("dt = 0.002", "dt = 0.0"), r"\[campaign\] dt = 0.0.*> 0"),
+    (BASE.replace("seed = 11", "seed = -3"), r"\[campaign\] seed = -3"),
+    (BASE.replace('builtin = "song_choi_3span"', 'builtin = "golden_gate"'),
+     r"\[bridge\] builtin = 'golden_gate'.*song_choi_3span"),
+    (BASE.replace("speeds_kmh = [320.0]", "speeds_kmh = [320.0, -10.0]"),
+     r"\[sampling\] speeds_kmh.*-10.0 is outside"),
+    (BASE.replace("[second_train]\ntrack = 1\n", ""), r"\[sampling\] dx_m.*second_train"),
+    (BASE.replace("[uncertain.bridge]", "[uncertain.deck]"), r"\[uncertain\] deck"),
+    (BASE.replace('dist = "uniform"', 'dist = "banana"'), r"dist = 'banana' is not"),
+    (BASE.replace("scale = 0.04", "scale = -0.04"), r"no finite quantiles|do not fit"),
+    (BASE.replace('points = ["A", "B", "C"]', 'points = ["A", "Z"]'),
+     r"\[outputs\] points = 'Z'.*allowed"),
+    (BASE.replace('curve = "post-tensioning curved tendons in steel ducts"',
+                  'curve = "unobtainium"'), r"fatigue.detail.*unobtainium"),
+    (BASE.replace('n_passenger = 3', 'n_passenger = 3\ntrack = 4'), r"\[train\] track = 4"),
+    (BASE + "\n[sweep]\nspeed = 1\n", r"unknown table\(s\) \['sweep'\]"),
+    (BASE.replace("profiles_per_case = 5", "profiles_per_case = 5\nparameter_set = 2"),
+     r"\[sampling\]: unknown key\(s\) \['parameter_set'\]"),
+    (BASE.replace('model = "3d"', 'model = "static"'), r"profiles_per_case = 5.*irregularity"),
+    (BASE.replace('psd = "sncf"', 'psd = "sncf"\nn_terms = 64'),
+     r"\[track\] n_terms = 64.*repeat every"),
+    ("[campaign\nname = 1", r"not valid TOML"),
+]
+
+
+@pytest.mark.parametrize(("text", "message"), INVALID)
+def test_invalid_campaign_files_name_file_key_and_value(tmp_path, text, message):
+    path = write(tmp_path, text)
+    with pytest.raises(campaign.SpecError, match=message) as err:
+        campaign.load(path)
+    assert str(path) in str(err.value)
+    assert "\n" not in str(err.value)
+
+
+def test_cli_reports_a_bad_file_in_one_line_with_status_2(tmp_path, capsys):
+    path = write(tmp_path, BASE.replace("dt = 0.002", "dt = -1"))
+    assert cli.main(["run", str(path), "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("vbi-mc: error:") and "dt = -1" in err and "\n" not in err
+    assert not (tmp_path / "r" / "runs.parquet").exists()
+    assert cli.main(["run", str(tmp_path / "missing.toml")]) == 2
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("ref")
+    path = write(tmp, BASE)
+    out = campaign.run(campaign.load(path), out=tmp / "r", jobs=1, progress=False)
+    return path, out, pd.read_parquet(out / "runs.parquet")
+
+
+def test_results_table_meta_and_histories(reference):
+    path, out, runs = reference
+    assert len(runs) == 2 * 5
+    assert list(runs[["case_id", "sample"]].itertuples(index=False, name=None)) == [
+        (c, s) for c in range(2) for s in range(5)]
+    for col in ("speed_kmh", "dx_m", "bridge.damping_ratio", "defl_C_max_m",
+                "torsion_B_max_rad", "stress_bottom_A_max_Pa", "acc_B_track1_max_m_s2",
+                "deck_twist_max_m", "body_acc_max_m_s2", "contact_force_min_N",
+                "unloading_ratio_max", "damage_tendon_A", "limit_uic_deflection_utilisation",
+                "limit_en1990_deck_acc_ballasted_ok", "track0_sigma_d1_m"):
+        assert col in runs.columns
+    assert runs["bridge.damping_ratio"].nunique() == 2          # one draw per case
+    assert runs.defl_C_max_m.nunique() == 10                     # every profile differs
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["n_passages"] == 10 and meta["seed"] == 11 and len(meta["spec_hash"]) == 64
+    assert {"vbi_mc", "numpy", "scipy"} <= set(meta["versions"])
+    assert (out / "campaign.toml").read_text() == path.read_text()
+    hist = pd.read_parquet(out / "histories" / "case000001_sample000002.parquet")
+    assert {"t_s", "deflection_B_m", "stress_bottom_A_Pa"} <= set(hist.columns)
+    assert hist.deflection_B_m.abs().max() == pytest.approx(
+        runs.query("case_id == 1 and sample == 2").defl_B_max_m.iloc[0], rel=1e-12)
+
+
+def _same(a, b):
+    pd.testing.assert_frame_equal(a, b, check_exact=True)
+
+
+def test_two_loky_workers_give_the_identical_table(reference, tmp_path):
+    path, _, runs = reference
+    out = campaign.run(campaign.load(path), out=tmp_path / "r", jobs=2, progress=False)
+    _same(pd.read_parquet(out / "runs.parquet"), runs)
+
+
+def test_batch_sizes_give_the_identical_table(reference, tmp_path):
+    path, _, runs = reference
+    for size in (1, 64):
+        out = campaign.run(campaign.load(path, batch_size=size), out=tmp_path / f"r{size}",
+                           jobs=1, progress=False)
+        _same(pd.read_parquet(out / "runs.parquet"), runs)
+
+
+def test_dask_local_cluster_gives_the_identical_table(reference, tmp_path):
+    pytest.importorskip("dask.distributed")
+    path, _, runs = reference
+    out = campaign.run(campaign.load(path), out=tmp_path / "r", backend="dask", workers=2,
+                       progress=False)
+    _same(pd.read_parquet(out / "runs.parquet"), runs)
+
+
+def test_killed_run_resumes_to_the_identical_table(reference, tmp_path):
+    path, _, runs = reference
+    out = tmp_path / "r"
+    cmd = [sys.executable, "-m", "vbi_mc.cli", "run", str(path), "--jobs", "1",
+           "--batch-size", "1", "--out", str(out), "--quiet"]
+    env = dict(os.environ, PYTHONPATH=str(Path(campaign.__file__).parents[1]))
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while time.time() < deadline and len(list((out / "chunks").glob("*.parquet"))) < 3:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    done = len(list((out / "chunks").glob("*.parquet")))
+    assert 3 <= done < 10, "the run was not interrupted midway"
+    assert not (out / "runs.parquet").exists()
+    assert cli.main(["run", str(path), "--jobs", "1", "--out", str(out), "--quiet"]) == 0
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["resumed_passages"] >= 3
+    _same(pd.read_parquet(out / "runs.parquet"), runs)
+
+
+def test_resuming_a_different_campaign_is_refused(reference, tmp_path):
+    path, out, _ = reference
+    other = write(tmp_path, BASE.replace("seed = 11", "seed = 12"))
+    with pytest.raises(campaign.SpecError, match="different campaign"):
+        campaign.run(campaign.load(other), out=out, progress=False)
+
+
+def test_designs_and_seeds():
+    from vbi_mc import sampling
+
+    speed = sampling.Variable("v", values=(200.0, 300.0))
+    damp = sampling.Variable("xi", dist=sampling.distribution({"dist": "uniform", "loc": 0.01,
+                                                               "scale": 0.04}))
+    for method in ("grid_mc", "lhs", "sobol"):
+        frame = sampling.design([speed, damp], method, n=8, seed=3)
+        assert len(frame) == 16 and frame.xi.between(0.01, 0.05).all()
+        again = sampling.design([speed, damp], method, n=8, seed=3)
+        pd.testing.assert_frame_equal(frame, again)
+    lhs = sampling.design([damp], "lhs", n=10, seed=1)
+    # a Latin hypercube puts one point in each tenth of the range
+    bins = ((lhs.xi - 0.01) / 0.004).astype(int)
+    assert sorted(bins) == list(range(10))
+    a = sampling.profile_seed(5, 1, 2, 0).generate_state(2)
+    b = sampling.profile_seed(5, 1, 2, 1).generate_state(2)
+    assert (a != b).any()

@@ -1,0 +1,132 @@
+"""What a passage is reduced to: the peak quantities, fatigue damage and code checks per passage.
+
+`points_needed` says which points (and fibres) a recording must keep; `passage_table` turns a
+`Response` — one passage or a batch — into a DataFrame with one row per passage and columns
+named with their unit:
+
+``defl_<P>_max_m``, ``defl_<P>_track<i>_max_m``    peak |deflection| at the centroid, under track i
+``torsion_<P>_max_rad``                               peak |torsional rotation|
+``stress_top_<P>_max_Pa`` / ``_min_Pa``, ``stress_bottom_<P>_...``   extreme bending stresses
+``acc_<P>_max_m_s2``, ``acc_<P>_track<i>_max_m_s2``   peak |deck acceleration| (EN 1990 filter)
+``deck_twist_max_m``, ``twist_uic_max_m``             largest twist over the 3 m windows
+``body_acc_max_m_s2``                                 peak |car-body acceleration| of any body
+``contact_force_min_N``, ``unloading_ratio_max``, ``contact_lost``   axles while on the bridge
+``damage_<detail>``, ``stress_range_max_<detail>_Pa`` Miner damage per passage, largest range
+``limit_<id>_value`` / ``_utilisation`` / ``_ok`` / ``_location``   each check, at its
+                                                      governing location
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from . import fatigue, limits
+
+
+@dataclass(frozen=True)
+class Detail:
+    """A fatigue detail: a point, a height in the section, a steel's S-N curve.
+
+    Parameters
+    ----------
+    name : str
+    point : str or float
+    height : float or str
+        Height in m above the centroid ("top"/"bottom" for the fibres).
+    curve : str or SNCurve
+    modular_ratio : float or None
+        E_s/E_c for steel bonded in the concrete (stress = n·σ_c); None for the girder stress
+        itself (a steel girder).
+    """
+
+    name: str
+    point: object
+    height: object
+    curve: object
+    modular_ratio: float | None = None
+
+    def stress(self, res):
+        s = res.stress(self.point, self.height)
+        return s if self.modular_ratio is None else fatigue.steel_stress(s, self.modular_ratio)
+
+
+def limit_id(lim):
+    """A column-safe name of a limit: its key, or code and quantity."""
+    text = lim.key or f"{lim.code} {lim.quantity}"
+    return re.sub(r"[^a-z0-9]+", "_", text.lower()).strip("_")
+
+
+def points_needed(bridge, points, details=()):
+    """Points a recording must keep for `passage_table`, and the extra fibres."""
+    need = list(points)
+    need += [mid for _, mid, _ in limits.spans(bridge)]
+    need += [x for _, a, b in limits.twist_windows(bridge) for x in (a, b) if x is not None]
+    need += [d.point for d in details]
+    fibres = ["top", "bottom"] + [d.height for d in details if d.height not in ("top", "bottom")]
+    return need, tuple(dict.fromkeys(fibres))
+
+
+def _peak(a):
+    return np.abs(np.atleast_2d(np.asarray(a).T).T).max(axis=0)
+
+
+def passage_table(res, points, details=(), checks=limits.DEFAULT_LIMITS, residue="half",
+                  partial_factors=(1.0, 1.0)):
+    """One row per passage (B rows) of the quantities in the module docstring."""
+    bridge = res.bridge
+    cols = {}
+    for p in points:
+        cols[f"defl_{p}_max_m"] = _peak(res.deflection(p))
+        for i in range(len(bridge.tracks)):
+            cols[f"defl_{p}_track{i}_max_m"] = _peak(res.deflection(p, track=i))
+        cols[f"torsion_{p}_max_rad"] = _peak(res.torsion(p))
+        for fib in ("top", "bottom"):
+            s = np.atleast_2d(np.asarray(res.stress(p, fib)).T).T
+            cols[f"stress_{fib}_{p}_max_Pa"] = s.max(axis=0)
+            cols[f"stress_{fib}_{p}_min_Pa"] = s.min(axis=0)
+    measured = limits.measure(res)
+    for p in points:
+        cols[f"acc_{p}_max_m_s2"] = np.atleast_1d(measured["deck_acceleration"][p])
+        for i in range(len(bridge.tracks)):
+            cols[f"acc_{p}_track{i}_max_m_s2"] = np.atleast_1d(
+                measured["deck_acceleration"][f"{p} track {i}"])
+    cols["deck_twist_max_m"] = np.max([np.atleast_1d(v) for v in
+                                       measured["deck_twist"].values()], axis=0)
+    cols["twist_uic_max_m"] = np.max([np.atleast_1d(v) for v in
+                                      measured["twist_uic"].values()], axis=0)
+    if res._vehicle is not None:
+        cols["body_acc_max_m_s2"] = np.atleast_1d(res.peak_body_acceleration())
+        cols["contact_force_min_N"] = np.atleast_1d(res.min_contact_force())
+        cols["unloading_ratio_max"] = np.atleast_1d(res.max_unloading_ratio())
+        cols["contact_lost"] = cols["contact_force_min_N"] <= 0.0
+    for d in details:
+        hist = np.atleast_2d(np.asarray(d.stress(res)).T).T
+        sn = fatigue.curve(d.curve)
+        damage, biggest = [], []
+        for b in range(hist.shape[1]):
+            ranges, _, counts = fatigue.cycles(hist[:, b], residue)
+            damage.append(sn.damage(ranges, counts, partial_factors))
+            biggest.append(ranges.max() if ranges.size else 0.0)
+        cols[f"damage_{d.name}"] = np.array(damage)
+        cols[f"stress_range_max_{d.name}_Pa"] = np.array(biggest)
+    speed = max(p.speed_kmh for p in res.passages)
+    table = limits.check(measured, checks, speed_kmh=speed)
+    for lim in checks:
+        rows = table[(table.code == lim.code) & (table.clause == lim.clause)
+                     & (table.quantity == lim.quantity)]
+        if rows.empty:
+            continue
+        util = np.vstack([np.atleast_1d(u) for u in rows.utilisation])   # (locations, B)
+        value = np.vstack([np.atleast_1d(v) for v in rows.value])
+        where = util.argmax(axis=0)
+        b = np.arange(util.shape[1])
+        key = limit_id(lim)
+        cols[f"limit_{key}_value"] = value[where, b]
+        cols[f"limit_{key}_utilisation"] = util[where, b]
+        cols[f"limit_{key}_ok"] = util[where, b] <= 1.0
+        cols[f"limit_{key}_location"] = np.asarray(rows.location.to_numpy())[where]
+    return pd.DataFrame(cols)
