@@ -56,7 +56,62 @@ def bench_profiles():
     print(f"  {sec:6.2f} s  ({1000 / sec:7.1f} profiles/s)")
 
 
-SECTIONS = {"single": bench_single_passage, "profiles": bench_profiles}
+def _batch_setup(n):
+    from vbi_mc import psd, solver, track
+
+    bridge = vm.bridges.song_choi_3span()
+    passage = vm.Passage(vm.trains.ktx(18), 300.0)
+    lo, hi = solver.profile_range(bridge, passage)
+    prof = track.generate(psd.SNCF(), (lo - 1, hi + 1), n=n, seed=1)
+    return bridge, passage, prof, ["A", "B", "C"], ()
+
+
+def _solve(args):
+    from vbi_mc import extract
+
+    bridge, passage, prof, points, details = args
+    store = extract.channels_needed(bridge, points, details)
+    res = vm.simulate(bridge, passage, model="3d", dt=1e-3, profiles=[prof], record=store)
+    return res.batch
+
+
+def bench_batch():
+    import tracemalloc
+
+    from joblib import Parallel, delayed, parallel_config
+
+    n = 256
+    args = _batch_setup(n)
+    bridge, passage, prof, points, fibres = args
+    _solve((bridge, passage, prof[:16], points, fibres))   # warm caches (modes, matrices)
+    batch_s, _ = best(lambda: _solve(args), repeat=2)
+    tracemalloc.start()            # a separate run: tracing slows every allocation
+    _solve(args)
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    singles = 8
+    t0 = time.perf_counter()
+    for i in range(singles):
+        _solve((bridge, passage, prof[i], points, fibres))
+    single_s = (time.perf_counter() - t0) / singles
+    halves = [(bridge, passage, prof[list(range(k, n, 2))], points, fibres) for k in (0, 1)]
+    with parallel_config(backend="loky", n_jobs=2, inner_max_num_threads=1):
+        Parallel()(delayed(_solve)(halves[0]) for _ in range(1))    # start the workers
+        t0 = time.perf_counter()
+        Parallel()(delayed(_solve)(h) for h in halves)
+        two_s = time.perf_counter() - t0
+    print("batch: 256 track profiles (SNCF-type PSD) of KTX(18) over song_choi_3span at "
+          "300 km/h, 3d, dt = 1 ms,")
+    print("100 m approach, campaign recording (points A, B, C, mid-spans, twist windows):")
+    print(f"  one process, one batch of 256: {batch_s:6.2f} s = {n / batch_s:6.1f} passages/s; "
+          f"peak memory {peak / 2**20:.0f} MiB (tracemalloc)")
+    print(f"  one passage at a time:          {single_s:6.2f} s per passage = "
+          f"{1 / single_s:6.2f} passages/s (mean of {singles})")
+    print(f"  batching speed-up:              {single_s / (batch_s / n):6.1f} x")
+    print(f"  two loky workers, 2 x 128:      {two_s:6.2f} s = {n / two_s:6.1f} passages/s")
+
+
+SECTIONS = {"single": bench_single_passage, "profiles": bench_profiles, "batch": bench_batch}
 
 
 def main(argv):

@@ -257,22 +257,30 @@ def test_loss_of_contact_is_flagged():
 
 
 def test_point_recording_equals_full_recording():
-    from vbi_mc import limits, psd, track
+    from vbi_mc import extract, limits, psd, track
 
     bridge = vm.bridges.song_choi_3span()
     p = vm.Passage(vm.trains.ktx(15), 300.0)
     lo, hi = vm.solver.profile_range(bridge, p, duration=1.5)
     prof = track.generate(psd.SNCF(), (lo - 1, hi + 1), n=2, seed=3)
-    points = ["A", "B", "C", 30.0, *[x for _, a, b in limits.twist_windows(bridge)
-                                      for x in (a, b) if x is not None]]
+    detail = extract.Detail("tendon", "A", -1.6, "EN1993:71", 5.5)
     full = vm.simulate(bridge, p, duration=1.5, profiles=[prof])
-    part = vm.simulate(bridge, p, duration=1.5, profiles=[prof], record_points=points,
+    hist = vm.simulate(bridge, p, duration=1.5, profiles=[prof], record_points=["B", 30.0],
                        record_fibres=("top", "bottom", -1.6))
+    part = vm.simulate(bridge, p, duration=1.5, profiles=[prof],
+                       record=extract.channels_needed(bridge, ["A", "B", "C"], [detail]))
     for get in (lambda r: r.deflection("B"), lambda r: r.deflection(30.0, track=1),
-                lambda r: r.torsion("C"), lambda r: r.stress("A", "top"),
-                lambda r: r.stress("A", -1.6), lambda r: r.acceleration("B", track=0)):
-        np.testing.assert_allclose(get(part), get(full), rtol=1e-10,
+                lambda r: r.torsion(30.0), lambda r: r.stress("B", -1.6),
+                lambda r: r.acceleration("B", track=0)):
+        np.testing.assert_allclose(get(hist), get(full), rtol=1e-10,
                                    atol=1e-12 * np.abs(get(full)).max())
+    for args in (("deflection", "A", 1), ("torsion", "C", None), ("stress", "B", "top"),
+                 ("twist", (22.0, 25.0), None)):
+        ref = np.array(full.extreme(*args))
+        np.testing.assert_allclose(part.extreme(*args), ref, rtol=1e-10,
+                                   atol=1e-12 * np.abs(ref).max())
+    np.testing.assert_allclose(part.stress("A", -1.6), full.stress("A", -1.6), rtol=1e-10,
+                               atol=1e-9)
     np.testing.assert_allclose(part.min_contact_force(), full.min_contact_force(), rtol=1e-10)
     np.testing.assert_allclose(part.max_unloading_ratio(), full.max_unloading_ratio(),
                                rtol=1e-10)
@@ -280,5 +288,12 @@ def test_point_recording_equals_full_recording():
                                rtol=1e-10)
     a, b = limits.check(full), limits.check(part)
     np.testing.assert_allclose(np.stack(a.value), np.stack(b.value), rtol=1e-9)
+    ta = extract.passage_table(full, ["A", "B", "C"], [detail])
+    tb = extract.passage_table(part, ["A", "B", "C"], [detail])
+    pd_cols = [c for c in ta.columns if ta[c].dtype.kind == "f"]
+    np.testing.assert_allclose(ta[pd_cols].to_numpy(), tb[pd_cols].to_numpy(), rtol=1e-9,
+                               atol=1e-300)
     with pytest.raises(ValueError, match="not recorded"):
-        part.deflection(40.0)
+        part.deflection("A")
+    with pytest.raises(ValueError, match="not recorded"):
+        hist.deflection(40.0)

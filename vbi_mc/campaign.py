@@ -116,7 +116,7 @@ class Campaign:
     path: str
     name: str
     seed: int
-    model: str
+    models: tuple
     dt: float
     batch_size: int
     description: str
@@ -153,15 +153,32 @@ class Campaign:
         return hashlib.sha256(json.dumps(raw, sort_keys=True).encode()).hexdigest()
 
     @property
-    def vehicle_model(self):
-        return self.model in ("2d", "3d")
+    def smooth(self):
+        return self.track["psd"] == "none"
 
     def cases(self):
-        """The design: one row per case (case_id, speed_kmh, dx_m, uncertain parameters)."""
-        frame = sampling.design(self.variables, self.design, self.parameter_sets, self.seed)
-        if "dx_m" not in frame:
-            frame["dx_m"] = np.nan
+        """The design: one row per case (case_id, model, speed_kmh, dx_m, parameters).
+
+        With several models, the design is repeated for each (the same draws), so that the
+        models are compared on the same inputs.
+        """
+        base = sampling.design(self.variables, self.design, self.parameter_sets, self.seed)
+        if "dx_m" not in base:
+            base["dx_m"] = np.nan
+        parts = []
+        for m in self.models:
+            part = base.drop(columns="case_id")
+            part.insert(0, "model", m)
+            parts.append(part)
+        frame = pd.concat(parts, ignore_index=True)
+        frame.insert(0, "case_id", np.arange(len(frame)))
         return frame
+
+    def samples_per_case(self, case):
+        """Track-profile samples of a case: one when nothing random enters its solve."""
+        if case["model"] in ("2d", "3d") and not self.smooth:
+            return self.profiles_per_case
+        return 1
 
     # ----------------------------------------------------------------- building a case
     def build(self, case):
@@ -178,7 +195,7 @@ class Campaign:
             train = train.scaled(load_factor, **factors)
         speed = float(case["speed_kmh"])
         passages = [Passage(train, speed, track=self.train_spec.get("track", 0), direction=1)]
-        if self.second is not None:
+        if self.second is not None and not math.isnan(float(case["dx_m"])):
             other = train
             if "kind" in self.second:
                 other = _train(self.path, _freeze({k: v for k, v in self.second.items()
@@ -191,9 +208,9 @@ class Campaign:
                                     entry_time=dx / (speed / 3.6)))
         return bridge, passages
 
-    def profiles(self, bridge, passages, case_id, samples):
+    def profiles(self, bridge, passages, case_id, samples, model):
         """Track profiles per track for the given samples, padded with smooth ones."""
-        if not self.vehicle_model:
+        if model not in ("2d", "3d") or self.smooth:
             return None
         spectrum = psd.make(self.track["psd"], **self.track["params"])
         n = len(samples)
@@ -243,21 +260,22 @@ def _train(path, spec_json):
     return trains.train_from_spec(spec, where=f"{path}: [train]")
 
 
-def _variable(reader, tbl, section, key, name, low, high, unit):
+def _variable(reader, tbl, section, key, name, low, high, unit, allow_none=False):
     spec = tbl[key]
     if isinstance(spec, dict) and "dist" in spec:
         try:
             dist = sampling.distribution(spec, f"{section} {key}")
         except ValueError as exc:
             raise SpecError(f"{reader.path}: {exc}") from None
-        lo, hi = dist.ppf([0.0, 1.0])
+        lo, hi = dist.ppf([1e-9, 1 - 1e-9])   # practical range: draws beyond are never seen
         if lo < low or hi > high:
-            reader.fail(f"{section} {key}", spec, f"the distribution's support must lie in "
-                        f"{low:g} .. {high:g}{unit} (it spans {lo:g} .. {hi:g})")
+            reader.fail(f"{section} {key}", spec, f"the distribution must lie in "
+                        f"{low:g} .. {high:g}{unit} (its 1e-9 and 1-1e-9 quantiles are "
+                        f"{lo:g} and {hi:g})")
         return sampling.Variable(name, dist=dist)
     try:
-        return sampling.Variable(name, values=sampling.grid_values(spec, f"{section} {key}",
-                                                                   low, high, unit))
+        return sampling.Variable(name, values=sampling.grid_values(
+            spec, f"{section} {key}", low, high, unit, allow_none=allow_none))
     except ValueError as exc:
         raise SpecError(f"{reader.path}: {exc}") from None
 
@@ -286,7 +304,14 @@ def load(path, batch_size=None):
     if not isinstance(name, str) or not name.strip():
         rd.fail("[campaign] name", name, "must be a non-empty string")
     seed = rd.number(c, "[campaign]", "seed", 0, low=0, high=2**63 - 1, integer=True)
-    model = rd.choice(c, "[campaign]", "model", MODELS, "3d")
+    models = c.get("model", "3d")
+    models = models if isinstance(models, list) else [models]
+    if not models or len(set(models)) != len(models):
+        rd.fail("[campaign] model", c.get("model"), f"one of {', '.join(MODELS)} or a list "
+                "of different ones")
+    for m in models:
+        rd.choice({"model": m}, "[campaign]", "model", MODELS)
+    models = tuple(models)
     dt = rd.number(c, "[campaign]", "dt", 1e-3, low=0.0, high=0.01, low_open=True)
     bsize = rd.number(c, "[campaign]", "batch_size", 64, low=1, high=4096, integer=True)
     if batch_size is not None:
@@ -346,7 +371,8 @@ def load(path, batch_size=None):
     if second is not None:
         if "dx_m" not in sm:
             raise SpecError(f"{path}: [sampling] dx_m is missing (needed by [second_train])")
-        variables.append(_variable(rd, sm, "[sampling]", "dx_m", "dx_m", 0.0, 10_000.0, " m"))
+        variables.append(_variable(rd, sm, "[sampling]", "dx_m", "dx_m", 0.0, 10_000.0, " m",
+                                   allow_none=True))
     elif "dx_m" in sm:
         rd.fail("[sampling] dx_m", sm["dx_m"], "needs a [second_train] table")
     design = rd.choice(sm, "[sampling]", "design", sampling.DESIGNS, "grid_mc")
@@ -379,6 +405,9 @@ def load(path, batch_size=None):
 
     tk = rd.table(data, "[track]", {"psd", "params", "wavelengths_m", "n_terms", "dx_m",
                                     "approach_m"})
+    if tk.get("psd", "sncf") not in (*psd.FAMILIES, "none"):
+        rd.fail("[track] psd", tk.get("psd"), f"allowed {', '.join(psd.FAMILIES)} or 'none' "
+                "(smooth track)")
     track_spec = {"psd": tk.get("psd", "sncf"), "params": tk.get("params", {}),
                   "wavelengths": tuple(tk.get("wavelengths_m", track.DEFAULT_WAVELENGTHS)),
                   "n_terms": rd.number(tk, "[track]", "n_terms", track.DEFAULT_TERMS, low=8,
@@ -387,14 +416,18 @@ def load(path, batch_size=None):
                                   low_open=True),
                   "approach": rd.number(tk, "[track]", "approach_m", 100.0, low=0.0,
                                         high=5000.0)}
-    try:
-        spectrum = psd.make(track_spec["psd"], **track_spec["params"])
-        spec_obj = track.Spectrum(spectrum, track_spec["wavelengths"], track_spec["n_terms"])
-    except ValueError as exc:
-        raise SpecError(f"{path}: [track]: {exc}") from None
-    if model not in ("2d", "3d") and nprof > 1:
-        rd.fail("[sampling] profiles_per_case", nprof, f"the {model!r} model has no track "
-                "irregularity: use 1, or model '2d'/'3d'")
+    spec_obj = None
+    if track_spec["psd"] != "none":
+        try:
+            spectrum = psd.make(track_spec["psd"], **track_spec["params"])
+            spec_obj = track.Spectrum(spectrum, track_spec["wavelengths"],
+                                      track_spec["n_terms"])
+        except ValueError as exc:
+            raise SpecError(f"{path}: [track]: {exc}") from None
+    if nprof > 1 and (spec_obj is None or not set(models) & {"2d", "3d"}):
+        why = ("the track is smooth (psd = 'none')" if spec_obj is None else
+               f"the model(s) {list(models)} have no track irregularity")
+        rd.fail("[sampling] profiles_per_case", nprof, f"{why}: use 1")
 
     out = rd.table(data, "[outputs]", {"points", "histories"})
     points = out.get("points", list(base_bridge.points))
@@ -458,16 +491,18 @@ def load(path, batch_size=None):
         rd.fail("[limits] codes", codes, f"a list from {known}")
     checks = tuple(x for x in limits.DEFAULT_LIMITS if x.code in codes)
 
-    camp = Campaign(path=str(path), name=name, seed=seed, model=model, dt=dt, batch_size=bsize,
+    camp = Campaign(path=str(path), name=name, seed=seed, models=models, dt=dt, batch_size=bsize,
                     description=str(c.get("description", "")), bridge_spec=b, train_spec=t,
                     second=second, variables=variables, design=design, parameter_sets=psets,
                     profiles_per_case=nprof, uncertain=uncertain, track=track_spec,
                     points=points, histories=histories, details=details,
                     partial_factors=tuple(float(v) for v in pf), residue=residue,
                     traffic=traffic, checks=checks, text=text, raw=data)
-    if camp.vehicle_model:
+    if spec_obj is not None:
         longest = 0.0
         for case in camp.cases().to_dict("records"):
+            if case["model"] not in ("2d", "3d"):
+                continue
             br, ps = camp.build(case)
             for p in ps:
                 lo, hi = profile_range(br, p, dt=dt, approach_length=track_spec["approach"],
@@ -489,12 +524,16 @@ def run_unit(path, text, batch_size, case, samples):
 
     with threadpool_limits(limits=1):
         camp = _cached_campaign(path, text, batch_size)
+        model = case["model"]
         bridge, passages = camp.build(case)
-        profs = camp.profiles(bridge, passages, int(case["case_id"]), samples)
-        need, fibres = extract.points_needed(bridge, camp.points, camp.details)
-        res = simulate(bridge, passages, model=camp.model, dt=camp.dt, profiles=profs,
-                       approach_length=camp.track["approach"] if camp.vehicle_model else None,
-                       record_points=need, record_fibres=fibres)
+        profs = camp.profiles(bridge, passages, int(case["case_id"]), samples, model)
+        cid = int(case["case_id"])
+        wanted = [smp for c, smp in camp.histories if c == cid and smp in samples]
+        store = extract.channels_needed(bridge, camp.points, camp.details,
+                                        histories_at=camp.points if wanted else ())
+        res = simulate(bridge, passages, model=model, dt=camp.dt, profiles=profs,
+                       approach_length=camp.track["approach"] if profs is not None else None,
+                       record=store)
         table = extract.passage_table(res, camp.points, camp.details, camp.checks,
                                       camp.residue, camp.partial_factors).iloc[:len(samples)]
         inputs = pd.DataFrame({"case_id": int(case["case_id"]), "sample": samples,
@@ -504,7 +543,7 @@ def run_unit(path, text, batch_size, case, samples):
                                         for s in samples]})
         for k, v in case.items():
             if k != "case_id":
-                inputs[k] = float(v)
+                inputs[k] = v if isinstance(v, str) else float(v)
         if profs is not None:
             for tr, prof in sorted(profs.items()):
                 inputs[f"track{tr}_sigma_d1_m"] = track.quality_index(prof)[:len(samples)]
@@ -556,22 +595,39 @@ def done_samples(chunk_dir):
 
 
 class _Progress:
+    """A progress bar with ETA on a terminal; a line per tenth of the work otherwise."""
+
     def __init__(self, total, stream=sys.stderr):
         self.total, self.done, self.t0, self.stream = total, 0, time.perf_counter(), stream
+        self.tty = hasattr(stream, "isatty") and stream.isatty()
+        self.last_tenth = -1
+        self.start = None
 
     def update(self, n):
+        if self.start is None:
+            self.start = self.done + n   # what was already done does not count in the rate
+            self.t0 = time.perf_counter()
         self.done += n
         el = time.perf_counter() - self.t0
-        rate = self.done / el if el > 0 else 0.0
+        new = self.done - self.start
+        rate = new / el if el > 0 and new > 0 else 0.0
         eta = (self.total - self.done) / rate if rate > 0 else math.inf
-        bar = "#" * int(30 * self.done / max(self.total, 1))
         eta_s = "--:--" if not math.isfinite(eta) else f"{int(eta) // 60:02d}:{int(eta) % 60:02d}"
-        self.stream.write(f"\r[{bar:<30}] {self.done}/{self.total} passages  {rate:6.1f}/s  "
-                          f"ETA {eta_s} ")
+        text = f"{self.done}/{self.total} passages  {rate:6.1f}/s  ETA {eta_s}"
+        if self.tty:
+            bar = "#" * int(30 * self.done / max(self.total, 1))
+            self.stream.write(f"\r[{bar:<30}] {text} ")
+        else:
+            tenth = int(10 * self.done / max(self.total, 1))
+            if tenth == self.last_tenth:
+                return
+            self.last_tenth = tenth
+            self.stream.write(f"{text}\n")
         self.stream.flush()
 
     def close(self):
-        self.stream.write("\n")
+        if self.tty:
+            self.stream.write("\n")
 
 
 def run(camp, out=None, jobs=1, backend="loky", scheduler=None, workers=None, progress=True,
@@ -611,12 +667,14 @@ def run(camp, out=None, jobs=1, backend="loky", scheduler=None, workers=None, pr
     cases = camp.cases()
     done = done_samples(chunks)
     units = []
+    total = 0
     for case in cases.to_dict("records"):
         cid = int(case["case_id"])
-        todo = [s for s in range(camp.profiles_per_case) if (cid, s) not in done]
+        n = camp.samples_per_case(case)
+        total += n
+        todo = [s for s in range(n) if (cid, s) not in done]
         for k in range(0, len(todo), camp.batch_size):
             units.append((case, todo[k:k + camp.batch_size]))
-    total = len(cases) * camp.profiles_per_case
     bar = _Progress(total) if progress else None
     if bar:
         bar.update(len(done))
@@ -696,7 +754,7 @@ def _write_meta(camp, out, runs, cases, wall, resumed, backend, jobs, workers):
     new = len(runs) - resumed
     meta = {
         "campaign": camp.name, "spec_hash": camp.spec_hash, "seed": camp.seed,
-        "model": camp.model, "dt_s": camp.dt, "design": camp.design,
+        "models": list(camp.models), "dt_s": camp.dt, "design": camp.design,
         "n_cases": int(len(cases)), "n_passages": int(len(runs)),
         "profiles_per_case": camp.profiles_per_case, "batch_size": camp.batch_size,
         "backend": backend, "jobs": jobs, "workers": workers,

@@ -157,10 +157,11 @@ def cmd_run(args):
         raise UserError(f"--jobs {args.jobs} is not allowed: at least 1")
     if args.backend != "dask" and (args.scheduler or args.workers):
         raise UserError("--scheduler and --workers need --backend dask")
-    n_cases = len(camp.cases())
-    print(f"campaign {camp.name!r}: {n_cases} cases x {camp.profiles_per_case} profiles = "
-          f"{n_cases * camp.profiles_per_case} passages, model {camp.model}, dt {camp.dt:g} s, "
-          f"backend {args.backend}", file=sys.stderr)
+    cases = camp.cases()
+    total = sum(camp.samples_per_case(c) for c in cases.to_dict("records"))
+    print(f"campaign {camp.name!r}: {len(cases)} cases, {total} passages, model(s) "
+          f"{', '.join(camp.models)}, dt {camp.dt:g} s, backend {args.backend}",
+          file=sys.stderr)
     out = campaign.run(camp, out=args.out, jobs=args.jobs, backend=args.backend,
                        scheduler=args.scheduler, workers=args.workers,
                        progress=not args.quiet, fresh=args.fresh)

@@ -1,6 +1,6 @@
 """What a passage is reduced to: the peak quantities, fatigue damage and code checks per passage.
 
-`points_needed` says which points (and fibres) a recording must keep; `passage_table` turns a
+`channels_needed` says which channels a recording must keep; `passage_table` turns a
 `Response` — one passage or a batch — into a DataFrame with one row per passage and columns
 named with their unit:
 
@@ -60,14 +60,25 @@ def limit_id(lim):
     return re.sub(r"[^a-z0-9]+", "_", text.lower()).strip("_")
 
 
-def points_needed(bridge, points, details=()):
-    """Points a recording must keep for `passage_table`, and the extra fibres."""
-    need = list(points)
-    need += [mid for _, mid, _ in limits.spans(bridge)]
-    need += [x for _, a, b in limits.twist_windows(bridge) for x in (a, b) if x is not None]
-    need += [d.point for d in details]
-    fibres = ["top", "bottom"] + [d.height for d in details if d.height not in ("top", "bottom")]
-    return need, tuple(dict.fromkeys(fibres))
+def channels_needed(bridge, points, details=(), histories_at=()):
+    """A `PointStore` request for `passage_table`: peaks of most channels, histories of few.
+
+    Histories are kept only where they are post-processed: deck accelerations (filtered) and
+    fatigue-detail stresses (rainflow), plus every quantity at ``histories_at`` (points whose
+    time histories a campaign saves).
+    """
+    from .response import PointStore, channel
+
+    peaks, hists = limits.channels_needed(bridge)
+    tracks = [None, *range(len(bridge.tracks))]
+    for p in points:
+        peaks += [channel(bridge, "deflection", p, t) for t in tracks]
+        peaks += [channel(bridge, "torsion", p)]
+        peaks += [channel(bridge, "stress", p, f) for f in ("top", "bottom")]
+    hists += [channel(bridge, "stress", d.point, d.height) for d in details]
+    if histories_at:
+        hists += PointStore.at_points(bridge, histories_at).histories
+    return PointStore(bridge, peaks=peaks, histories=hists)
 
 
 def _peak(a):
@@ -80,14 +91,14 @@ def passage_table(res, points, details=(), checks=limits.DEFAULT_LIMITS, residue
     bridge = res.bridge
     cols = {}
     for p in points:
-        cols[f"defl_{p}_max_m"] = _peak(res.deflection(p))
+        cols[f"defl_{p}_max_m"] = np.atleast_1d(res.peak("deflection", p))
         for i in range(len(bridge.tracks)):
-            cols[f"defl_{p}_track{i}_max_m"] = _peak(res.deflection(p, track=i))
-        cols[f"torsion_{p}_max_rad"] = _peak(res.torsion(p))
+            cols[f"defl_{p}_track{i}_max_m"] = np.atleast_1d(res.peak("deflection", p, i))
+        cols[f"torsion_{p}_max_rad"] = np.atleast_1d(res.peak("torsion", p))
         for fib in ("top", "bottom"):
-            s = np.atleast_2d(np.asarray(res.stress(p, fib)).T).T
-            cols[f"stress_{fib}_{p}_max_Pa"] = s.max(axis=0)
-            cols[f"stress_{fib}_{p}_min_Pa"] = s.min(axis=0)
+            hi, lo = res.extreme("stress", p, fib)
+            cols[f"stress_{fib}_{p}_max_Pa"] = np.atleast_1d(hi)
+            cols[f"stress_{fib}_{p}_min_Pa"] = np.atleast_1d(lo)
     measured = limits.measure(res)
     for p in points:
         cols[f"acc_{p}_max_m_s2"] = np.atleast_1d(measured["deck_acceleration"][p])

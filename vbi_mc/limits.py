@@ -181,21 +181,35 @@ def spans(bridge):
     return out
 
 
+def channels_needed(bridge, quantities=QUANTITIES):
+    """(peak channels, history channels) that `measure` reads (see `vbi_mc.response.channel`)."""
+    from .response import channel
+
+    peaks, hists = [], []
+    if "deflection_ratio" in quantities:
+        peaks += [channel(bridge, "deflection", mid) for _, mid, _ in spans(bridge)]
+    if "twist_uic" in quantities or "deck_twist" in quantities:
+        peaks += [channel(bridge, "twist", (a, b)) for _, a, b in twist_windows(bridge)]
+    if "deck_acceleration" in quantities:
+        for label in bridge.points:
+            hists += [channel(bridge, "acceleration", label, t)
+                      for t in (None, *range(len(bridge.tracks)))]
+    return peaks, hists
+
+
 def measure(res, quantities=QUANTITIES):
     """The quantities of a `Response`: dict quantity → dict location → value (float, or (B,))."""
     bridge = res.bridge
     out = {}
     if "deflection_ratio" in quantities:
-        out["deflection_ratio"] = {label: _peak(res.deflection(mid)) / span
+        out["deflection_ratio"] = {label: res.peak("deflection", mid) / span
                                    for label, mid, span in spans(bridge)}
     if "twist_uic" in quantities or "deck_twist" in quantities:
-        zero = np.zeros_like(np.asarray(res.torsion(0.0)))
         uic, deck = {}, {}
         for label, a, b in twist_windows(bridge):
-            pa = zero if a is None else res.torsion(a)
-            pb = zero if b is None else res.torsion(b)
-            uic[label] = _peak(twist(pa, pb, gauge=1.0))
-            deck[label] = _peak(twist(pa, pb))
+            base = res.peak("twist", (a, b))          # |Δφ| over the window
+            uic[label] = base * 1.0                   # per 1 m transverse
+            deck[label] = base * GAUGE
         if "twist_uic" in quantities:
             out["twist_uic"] = uic
         if "deck_twist" in quantities:

@@ -21,6 +21,50 @@ def _key_x(x):
     return round(float(x), 9)
 
 
+QUANTITIES = ("deflection", "torsion", "moment", "stress", "acceleration", "twist")
+
+
+def channel(bridge, quantity, where=None, extra=None):
+    """A normalised channel key (quantity, where, extra).
+
+    ``extra`` is the track for deflection and acceleration, the fibre for stress; for twist,
+    ``where`` is the window (x_start, x_end), an end off the deck being None (untwisted).
+    """
+    if quantity not in QUANTITIES:
+        raise ValueError(f"quantity = {quantity!r} is unknown: allowed {', '.join(QUANTITIES)}")
+    if quantity == "twist":
+        a, b = where
+        return ("twist", (None if a is None else _key_x(bridge.resolve_point(a)),
+                          None if b is None else _key_x(bridge.resolve_point(b))), None)
+    x = _key_x(bridge.resolve_point(where))
+    if quantity in ("deflection", "acceleration"):
+        if extra is not None:
+            bridge.track_eccentricity(extra)
+        return (quantity, x, extra)
+    if quantity == "stress":
+        return (quantity, x, "bottom" if extra is None else extra)
+    return (quantity, x, None)
+
+
+def channel_row(bridge, key):
+    """Output row of a channel over all DOFs, and whether it acts on accelerations."""
+    q, where, extra = key
+    if q == "twist":
+        a, b = where
+        row = np.zeros(bridge.n_dof)
+        if b is not None:
+            row += bridge.output_row(b, "torsion")
+        if a is not None:
+            row -= bridge.output_row(a, "torsion")
+        return row, False
+    if q == "acceleration":
+        return bridge.output_row(where, "deflection", extra), True
+    if q == "stress":
+        return bridge.output_row(where, "stress", fibre=extra), False
+    track = extra if q == "deflection" else None
+    return bridge.output_row(where, q, track), False
+
+
 class ModalStore:
     """Histories of the generalised coordinates q = basis·η: (n_t, n, B) each."""
 
@@ -31,76 +75,97 @@ class ModalStore:
     def batch(self):
         return self.disp.shape[2]
 
-    def series(self, kind, quantity, where, track=None, fibre="bottom"):
-        store = self.disp if kind == "disp" else self.acc
+    def history(self, key):
+        row, on_acc = channel_row(self.bridge, key)
+        store = self.acc if on_acc else self.disp
         if store is None:
             return np.zeros((self.disp.shape[0], self.batch))
-        row = self.bridge.output_row(where, quantity, track, fibre) @ self.basis
-        return np.einsum("tmb,m->tb", store, row)
+        return np.einsum("tmb,m->tb", store, row @ self.basis)
+
+    def extreme(self, key):
+        h = self.history(key)
+        return h.max(axis=0), h.min(axis=0)
 
 
 class PointStore:
-    """Histories of the output rows of chosen points only.
+    """Chosen channels only: some as histories, the others as running extremes.
 
-    Recorded at every x: deflection, torsion, moment and stress at each fibre (displacement
-    rows), and the deflection and torsion accelerations; under a track, v + e·φ is formed from
-    the centroid rows (the rail row is exactly that combination).
+    Parameters
+    ----------
+    bridge : Bridge
+    peaks : sequence of channel keys (see `channel`) kept as max and min only
+    histories : sequence of channel keys kept step by step
     """
 
-    QUANTITIES = ("deflection", "torsion", "moment")
-
-    def __init__(self, bridge, xs, fibres=("top", "bottom")):
+    def __init__(self, bridge, peaks=(), histories=()):
         self.bridge = bridge
-        self.xs = sorted({_key_x(bridge.resolve_point(w)) for w in xs})
-        self.fibres = tuple(fibres)
-        self.disp_keys = []
-        for x in self.xs:
-            self.disp_keys += [(q, x, None) for q in self.QUANTITIES]
-            self.disp_keys += [("stress", x, f) for f in self.fibres]
-        self.acc_keys = [(q, x, None) for x in self.xs for q in ("deflection", "torsion")]
-        self.disp_index = {k: i for i, k in enumerate(self.disp_keys)}
-        self.acc_index = {k: i for i, k in enumerate(self.acc_keys)}
-        self.disp = self.acc = None
+        self.histories = list(dict.fromkeys(histories))
+        self.peaks = [k for k in dict.fromkeys(peaks) if k not in self.histories]
+        self.hist_index = {k: i for i, k in enumerate(self.histories)}
+        self.peak_index = {k: i for i, k in enumerate(self.peaks)}
+        self.hist = self.high = self.low = None
+
+    @classmethod
+    def at_points(cls, bridge, points, fibres=("top", "bottom")):
+        """Histories of every quantity at the given points (the ``record_points`` option)."""
+        keys = []
+        tracks = [None, *range(len(bridge.tracks))]
+        for w in points:
+            keys += [channel(bridge, "deflection", w, t) for t in tracks]
+            keys += [channel(bridge, "torsion", w), channel(bridge, "moment", w)]
+            keys += [channel(bridge, "stress", w, f) for f in fibres]
+            keys += [channel(bridge, "acceleration", w, t) for t in tracks]
+        return cls(bridge, histories=keys)
 
     def rows(self, basis):
-        """Output rows in the coordinates of ``basis``: (n_disp, n), (n_acc, n)."""
-        def row(key):
-            q, x, f = key
-            return self.bridge.output_row(x, q, None, "bottom" if f is None else f)
-
-        disp = np.array([row(k) for k in self.disp_keys]) @ basis
-        acc = np.array([row(k) for k in self.acc_keys]) @ basis
-        return disp, acc
+        """(disp rows, acc rows) in ``basis`` coordinates and where each channel's values go."""
+        disp, acc, targets = [], [], []
+        for group, keys in (("hist", self.histories), ("peak", self.peaks)):
+            for i, k in enumerate(keys):
+                row, on_acc = channel_row(self.bridge, k)
+                (acc if on_acc else disp).append(row)
+                targets.append((on_acc, len(acc if on_acc else disp) - 1, group, i))
+        n = basis.shape[1]
+        disp = np.array(disp).reshape(-1, self.bridge.n_dof) @ basis if disp else np.zeros((0, n))
+        acc = np.array(acc).reshape(-1, self.bridge.n_dof) @ basis if acc else np.zeros((0, n))
+        return disp, acc, targets
 
     def allocate(self, n_t, batch):
-        self.disp = np.zeros((n_t, len(self.disp_keys), batch))
-        self.acc = np.zeros((n_t, len(self.acc_keys), batch))
+        self.hist = np.zeros((n_t, len(self.histories), batch))
+        self.high = np.full((len(self.peaks), batch), -np.inf)
+        self.low = np.full((len(self.peaks), batch), np.inf)
+
+    def store(self, sl, y_disp, y_acc, targets):
+        """Put a chunk of channel values (nc, n_rows, B) where they belong."""
+        for on_acc, r, group, i in targets:
+            y = (y_acc if on_acc else y_disp)[:, r]
+            if group == "hist":
+                self.hist[sl, i] = y
+            else:
+                np.maximum(self.high[i], y.max(axis=0), out=self.high[i])
+                np.minimum(self.low[i], y.min(axis=0), out=self.low[i])
 
     @property
     def batch(self):
-        return self.disp.shape[2]
+        return self.hist.shape[2]
 
-    def _get(self, index, key):
-        if key not in index:
-            q, x, f = key
-            extra = f" at fibre {f!r}" if q == "stress" else ""
-            raise ValueError(f"{q}{extra} at x = {x:g} m was not recorded: recorded points "
-                             f"{self.xs} (fibres {list(self.fibres)}); pass them in "
-                             "record_points / record_fibres")
-        return index[key]
+    def _missing(self, key):
+        return ValueError(f"channel {key} was not recorded: recorded histories "
+                          f"{self.histories[:6]}{'...' if len(self.histories) > 6 else ''}")
 
-    def series(self, kind, quantity, where, track=None, fibre="bottom"):
-        x = _key_x(self.bridge.resolve_point(where))
-        store, index = (self.disp, self.disp_index) if kind == "disp" else (self.acc,
-                                                                            self.acc_index)
-        if quantity == "deflection":
-            out = store[:, self._get(index, ("deflection", x, None))]
-            if track is not None:
-                e = self.bridge.track_eccentricity(track)
-                out = out + e * store[:, self._get(index, ("torsion", x, None))]
-            return out
-        key = (quantity, x, fibre if quantity == "stress" else None)
-        return store[:, self._get(index, key)]
+    def history(self, key):
+        if key not in self.hist_index:
+            raise self._missing(key)
+        return self.hist[:, self.hist_index[key]]
+
+    def extreme(self, key):
+        if key in self.hist_index:
+            h = self.history(key)
+            return h.max(axis=0), h.min(axis=0)
+        if key not in self.peak_index:
+            raise self._missing(key)
+        i = self.peak_index[key]
+        return self.high[i], self.low[i]
 
 
 class Response:
@@ -136,28 +201,46 @@ class Response:
         return a[..., 0] if a.shape[-1] == 1 else a
 
     # ----------------------------------------------------------------------------- bridge
+    def history(self, quantity, where=None, extra=None):
+        """History of a channel (see `channel`): (n_t,) or (n_t, B)."""
+        return self._squeeze(self._store.history(channel(self.bridge, quantity, where, extra)))
+
+    def extreme(self, quantity, where=None, extra=None):
+        """(max, min) of a channel over the run: floats, or arrays (B,)."""
+        hi, lo = self._store.extreme(channel(self.bridge, quantity, where, extra))
+        return self._squeeze(hi), self._squeeze(lo)
+
+    def peak(self, quantity, where=None, extra=None):
+        """max |value| of a channel over the run."""
+        hi, lo = self.extreme(quantity, where, extra)
+        return np.maximum(np.abs(hi), np.abs(lo))
+
     def deflection(self, where, track=None):
         """Vertical deflection in m at a point label or x: at the centroid, or under ``track``."""
-        return self._squeeze(self._store.series("disp", "deflection", where, track))
+        return self.history("deflection", where, track)
 
     def torsion(self, where):
         """Torsional rotation in rad (positive when a load on a positive-e track makes it so)."""
-        return self._squeeze(self._store.series("disp", "torsion", where))
+        return self.history("torsion", where)
 
     def moment(self, where):
         """Sagging bending moment in N·m."""
-        return self._squeeze(self._store.series("disp", "moment", where))
+        return self.history("moment", where)
 
     def stress(self, where, fibre="bottom"):
         """Longitudinal bending stress in Pa (tension +) at ``"top"``, ``"bottom"`` or a height.
 
         ``fibre`` may be a height in m above the centroid (a tendon or bar level): σ = −M·y/I.
         """
-        return self._squeeze(self._store.series("disp", "stress", where, fibre=fibre))
+        return self.history("stress", where, fibre)
 
     def acceleration(self, where, track=None):
         """Vertical deck acceleration in m/s² at the centroid, or under ``track``."""
-        return self._squeeze(self._store.series("acc", "deflection", where, track))
+        return self.history("acceleration", where, track)
+
+    def twist(self, start, end, gauge=1.0):
+        """gauge·(φ(end) − φ(start)) in m: the twist of a track of ``gauge`` over a window."""
+        return gauge * self.history("twist", (start, end))
 
     def displacements(self):
         """Nodal DOF histories (n_t, n_dof[, B]) in the order (v, θ, φ) per node."""

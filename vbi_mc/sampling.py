@@ -70,8 +70,12 @@ class Variable:
         return self.values is not None
 
 
-def grid_values(spec, where, low=-math.inf, high=math.inf, unit=""):
-    """Values from a list or ``{start, stop, step}`` (stop included), each checked in range."""
+def grid_values(spec, where, low=-math.inf, high=math.inf, unit="", allow_none=False):
+    """Values from a list or ``{start, stop, step}`` (stop included), each checked in range.
+
+    With ``allow_none``, the string "none" may appear in a list and stands for NaN (for dx:
+    no second train).
+    """
     if isinstance(spec, (int, float)) and not isinstance(spec, bool):
         spec = [spec]
     if isinstance(spec, dict) and set(spec) == {"start", "stop", "step"}:
@@ -85,6 +89,9 @@ def grid_values(spec, where, low=-math.inf, high=math.inf, unit=""):
                          "or a distribution {dist = ..., ...}")
     out = []
     for v in spec:
+        if allow_none and v == "none":
+            out.append(math.nan)
+            continue
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
             raise ValueError(f"{where} = {spec!r}: {v!r} is not a number")
         if not low <= v <= high:

@@ -321,7 +321,7 @@ class _Profiles:
 
 def simulate(bridge, passages, model="3d", dt=1e-3, duration=None, profiles=None,
              approach_length=None, run_out=DEFAULT_RUN_OUT, n_modes=None, record_points=None,
-             record_fibres=("top", "bottom")):
+             record_fibres=("top", "bottom"), record=None):
     """Simulate one or more train passages over a bridge.
 
     Parameters
@@ -354,6 +354,9 @@ def simulate(bridge, passages, model="3d", dt=1e-3, duration=None, profiles=None
     record_fibres : sequence
         Fibres recorded with ``record_points``: "top", "bottom" or heights in m above the
         centroid.
+    record : PointStore, optional
+        Explicit channels to keep (histories, or only their extremes): what campaigns use to
+        keep a large batch in little memory.
 
     Returns
     -------
@@ -393,9 +396,9 @@ def simulate(bridge, passages, model="3d", dt=1e-3, duration=None, profiles=None
             approach = 0.0
     t = _time_grid(bridge, passages, dt, duration, approach, float(run_out))
     axles = _Axles(bridge, passages, model)
-    points = None
-    if record_points is not None:
-        points = PointStore(bridge, list(record_points), tuple(record_fibres))
+    points = record
+    if points is None and record_points is not None:
+        points = PointStore.at_points(bridge, list(record_points), tuple(record_fibres))
     if model == "static":
         return _static(bridge, passages, axles, t, model, points)
     integ = _Integrator(bridge, passages, axles, t, model, profiles, approach, n_modes)
@@ -423,9 +426,10 @@ def _static(bridge, passages, axles, t, model, points=None):
         store = ModalStore(bridge, np.eye(bridge.n_dof), q[:, :, None], None)
     else:
         store = points
-        rows, _ = store.rows(np.eye(bridge.n_dof))
+        rows, acc_rows, targets = store.rows(np.eye(bridge.n_dof))
         store.allocate(t.size, 1)
-        store.disp[:, :, 0] = q @ rows.T
+        store.store(slice(None), (q @ rows.T)[:, :, None],
+                    np.zeros((t.size, acc_rows.shape[0], 1)), targets)
     return Response(t, bridge, passages, model, store, axles)
 
 
@@ -562,25 +566,30 @@ class _Integrator:
         self.batch = 1 if self.prof is None else self.prof.batch
         self.nb = self.phi.shape[1]
 
+    def chunk_size(self):
+        per_step = max(1, self.coupled.size * self.batch * 3 + self.veh.n * self.batch)
+        return int(max(16, min(256, 4e6 // per_step)))
+
     def chunks(self):
         nt = self.t.size
-        per_step = max(1, self.coupled.size * self.batch * 3 + self.veh.n * self.batch)
-        size = int(max(16, min(256, 4e6 // per_step)))
+        size = self.chunk_size()
         for k0 in range(0, nt, size):
             k1 = min(nt, k0 + size)
             yield k0, k1, _Chunk(self, k0, k1)
 
     def run(self, recorder=None):
+        """Integrate; the states of each chunk of steps are written straight into arrays
+        U (displacements) and UA (accelerations) of shape (nc, n, B) that the recorder
+        consumes at the chunk's end, so no state is copied per step."""
         recorder = _FullRecorder() if recorder is None else recorder
         nb, nv, B = self.nb, self.veh.n, self.batch
         n = nb + nv
         nm = self.nm
         a0, a1 = nm["a0"], nm["a1"]
         two_dt = 2.0 / self.dt
-        u = np.zeros((n, B))
+        u_prev = np.zeros((n, B))
+        ua_prev = np.zeros((n, B))
         u_v = np.zeros((n, B))
-        u_a = np.zeros((n, B))
-        u_new = np.zeros((n, B))
         p = np.empty((n, B))
         s = np.empty((n, B))
         cm = self.c_modal[:, None]
@@ -589,14 +598,22 @@ class _Integrator:
         lam = veh.lam[:, None] if nv else None
         recorder.begin(self)
         first = True
+        size = self.chunk_size()
+        u_all = np.empty((size, n, B))     # reused by every chunk
+        ua_all = np.empty((size, n, B))
         for k0, k1, ch in self.chunks():
+            U, UA = u_all[:ch.nc], ua_all[:ch.nc]
             recorder.chunk_begin(k0, k1, ch)
             for i in range(ch.nc):
                 if first:
-                    force = self._initial(ch, u_a)
-                    recorder.record(i, u, u_v, u_a, force)
+                    U[0] = 0.0
+                    UA[0] = 0.0
+                    force = self._initial(ch, UA[0])
+                    recorder.record(i, u_v, force)
                     first = False
                     continue
+                u, u_a = (U[i - 1], UA[i - 1]) if i else (u_prev, ua_prev)
+                u_new = U[i]
                 # Newmark history vectors (γ = 1/2, β = 1/4): s = a1·u + u̇, p = a0·u + a2·u̇ + ü
                 np.multiply(u, a1, out=s)
                 s += u_v
@@ -642,13 +659,14 @@ class _Integrator:
                 else:
                     np.divide(rhs, d, out=eta_new)
                 # ü = a0·u_new − p, u̇ = a1·u_new − s (the Newmark updates rearranged)
-                np.multiply(u_new, a0, out=u_a)
-                u_a -= p
+                ua_new = UA[i]
+                np.multiply(u_new, a0, out=ua_new)
+                ua_new -= p
                 np.multiply(u_new, a1, out=u_v)
                 u_v -= s
-                u, u_new = u_new, u
-                recorder.record(i, u, u_v, u_a, force)
-            recorder.chunk_end()
+                recorder.record(i, u_v, force)
+            recorder.chunk_end(U, UA)
+            u_prev, ua_prev = U[-1].copy(), UA[-1].copy()
         return recorder.finish()
 
     def _initial(self, ch, u_a):
@@ -690,26 +708,26 @@ class _FullRecorder:
     def chunk_begin(self, k0, k1, ch):
         self.k0, self.k1, self.ch = k0, k1, ch
 
-    def record(self, i, u, u_v, u_a, force):
+    def record(self, i, u_v, force):
         k = self.k0 + i
-        nb = self.integ.nb
-        self.disp[k] = u[:nb]
-        self.acc[k] = u_a[:nb]
         if self.integ.veh.n:
-            self.zeta[k] = u[nb:]
-            self.zeta_v[k] = u_v[nb:]
-            self.zeta_a[k] = u_a[nb:]
+            self.zeta_v[k] = u_v[self.integ.nb:]
             if force is not None:
                 act = self.ch.act[i][self.ch.mask[i]]
                 self.force[k, act] = force[: act.size]
 
-    def chunk_end(self):
-        """Forces of the axles off the bridge, on rigid track."""
+    def chunk_end(self, U, UA):
+        """Keep the chunk's states; then the forces of the axles off the bridge (rigid track)."""
         integ, ch = self.integ, self.ch
+        nb = integ.nb
+        sl = slice(self.k0, self.k1)
+        self.disp[sl] = U[:, :nb]
+        self.acc[sl] = UA[:, :nb]
         if not integ.veh.n:
             return
+        self.zeta[sl] = U[:, nb:]
+        self.zeta_a[sl] = UA[:, nb:]
         ax, coupled = integ.axles, integ.coupled
-        sl = slice(self.k0, self.k1)
         k, c, mu, v = (a[coupled][None, :, None] for a in (ax.k, ax.c, ax.mu, ax.vx))
         st = integ.veh.s_t
         f = ax.load[coupled][None, :, None] + k * (st @ self.zeta[sl]) + c * (st @ self.zeta_v[sl])
@@ -750,7 +768,7 @@ class _PointRecorder:
     def begin(self, integ):
         self.integ = integ
         nt, nv, B = integ.t.size, integ.veh.n, integ.batch
-        self.rows_disp, self.rows_acc = self.store.rows(integ.phi)
+        self.rows_disp, self.rows_acc, self.targets = self.store.rows(integ.phi)
         self.store.allocate(nt, B)
         self.vehicle = None
         if nv:
@@ -761,33 +779,24 @@ class _PointRecorder:
                                 peak_body_acceleration=np.zeros(B))
 
     def chunk_begin(self, k0, k1, ch):
-        integ = self.integ
-        nc, nb, nv, B = k1 - k0, integ.nb, integ.veh.n, integ.batch
         self.k0, self.k1, self.ch = k0, k1, ch
-        self.eta = np.empty((nc, nb, B))
-        self.eta_a = np.empty((nc, nb, B))
-        self.zeta_a = np.empty((nc, nv, B)) if nv else None
 
-    def record(self, i, u, u_v, u_a, force):
+    def record(self, i, u_v, force):
+        n = 0 if force is None or self.vehicle is None else int(self.ch.mask[i].sum())
+        if n:
+            f = force[:n]
+            k = self.k0 + i
+            self.vehicle["min_force_on_bridge"][k] = f.min(axis=0)
+            q = self.ch.load[i][:n]
+            self.vehicle["max_unloading_on_bridge"][k] = ((q - f) / q).max(axis=0)
+
+    def chunk_end(self, U, UA):
         nb = self.integ.nb
-        self.eta[i] = u[:nb]
-        self.eta_a[i] = u_a[:nb]
-        if self.zeta_a is not None:
-            self.zeta_a[i] = u_a[nb:]
-            n = 0 if force is None else int(self.ch.mask[i].sum())
-            if n:
-                f = force[:n]
-                k = self.k0 + i
-                self.vehicle["min_force_on_bridge"][k] = f.min(axis=0)
-                q = self.ch.load[i][:n]
-                self.vehicle["max_unloading_on_bridge"][k] = ((q - f) / q).max(axis=0)
-
-    def chunk_end(self):
         sl = slice(self.k0, self.k1)
-        self.store.disp[sl] = np.matmul(self.rows_disp, self.eta)
-        self.store.acc[sl] = np.matmul(self.rows_acc, self.eta_a)
-        if self.zeta_a is not None:
-            body = np.abs(np.matmul(self.body, self.zeta_a)).max(axis=(0, 1))
+        self.store.store(sl, np.matmul(self.rows_disp, U[:, :nb]),
+                         np.matmul(self.rows_acc, UA[:, :nb]), self.targets)
+        if self.vehicle is not None:
+            body = np.abs(np.matmul(self.body, UA[:, nb:])).max(axis=(0, 1))
             np.maximum(self.vehicle["peak_body_acceleration"], body,
                        out=self.vehicle["peak_body_acceleration"])
 
