@@ -25,7 +25,7 @@ test: lint
 	$(BIN)/python -m pytest -q
 
 campaign: $(STAMP)
-	$(BIN)/vbi-mc run $(CAMPAIGN)
+	$(BIN)/vbi-mc run $(CAMPAIGN) --report
 
 report: $(STAMP)
 	$(BIN)/vbi-mc report --latest

@@ -170,6 +170,11 @@ def cmd_run(args):
     meta = json.loads((out / "meta.json").read_text())
     print(f"results: {out / 'runs.parquet'} ({meta['n_passages']} passages, "
           f"{meta['wall_s']:.1f} s, {meta['passages_per_s'] or 0:.1f} passages/s)")
+    if args.report:
+        from . import report
+
+        built = report.build(out)
+        print(f"report: {built['html']} and {built['pdf']}")
 
 
 def cmd_summary(args):
@@ -200,6 +205,28 @@ def cmd_summary(args):
     cols = ["quantity", "mean", "p95", "max", "fit", "return_10000"]
     print(peaks[cols].to_string(index=False, float_format=lambda v: f"{v:.4g}"))
     print(f"\nwritten: {out / 'summary_limits.csv'}, {out / 'summary_peaks.csv'}")
+
+
+def _latest_results(root="results"):
+    from pathlib import Path
+
+    dirs = [p.parent for p in Path(root).glob("*/runs.parquet")]
+    if not dirs:
+        raise UserError(f"no results under {root}/: run a campaign first (make campaign)")
+    return max(dirs, key=lambda d: (d / "runs.parquet").stat().st_mtime)
+
+
+def cmd_report(args):
+    from . import report
+
+    if args.latest == (args.results is not None):
+        raise UserError("give a results directory or --latest")
+    results = _latest_results() if args.latest else args.results
+    formats = tuple(f.strip() for f in args.format.split(",") if f.strip())
+    out = report.build(results, formats=formats, out_dir=args.out)
+    for key in ("html", "pdf"):
+        if key in out:
+            print(f"report: {out[key]}")
 
 
 def build_parser():
@@ -257,6 +284,7 @@ def build_parser():
     p.add_argument("--out", help="results directory (default results/<campaign>)")
     p.add_argument("--fresh", action="store_true", help="discard earlier results, do not resume")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--report", action="store_true", help="build the report when done")
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("summary", help="reliability statistics of a campaign's results")
@@ -264,6 +292,13 @@ def build_parser():
     p.add_argument("--method", choices=("exact", "wilson"), default="exact",
                    help="binomial interval")
     p.set_defaults(func=cmd_summary)
+
+    p = sub.add_parser("report", help="HTML and PDF serviceability report of a campaign")
+    p.add_argument("results", nargs="?", help="results directory")
+    p.add_argument("--latest", action="store_true", help="the most recent results/ directory")
+    p.add_argument("--format", default="html,pdf", help="html, pdf or html,pdf")
+    p.add_argument("--out", help="output directory (default reports/<campaign>)")
+    p.set_defaults(func=cmd_report)
     return parser
 
 

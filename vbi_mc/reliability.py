@@ -106,6 +106,8 @@ def limit_table(runs, design="grid_mc", confidence=0.95, method="exact", target_
     for key, frame in groups:
         for c in cols:
             util = frame[c].to_numpy(dtype=float)
+            if not np.isfinite(util).any():
+                continue            # the check does not apply (e.g. no vehicle in this model)
             stats = exceedance(util, 1.0, confidence, method, target_cov)
             fit = fit_extreme(util)
             row = {}
