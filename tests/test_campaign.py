@@ -210,3 +210,48 @@ def test_designs_and_seeds():
     a = sampling.profile_seed(5, 1, 2, 0).generate_state(2)
     b = sampling.profile_seed(5, 1, 2, 1).generate_state(2)
     assert (a != b).any()
+
+
+INLINE = """\
+[campaign]
+name = "inline bridge, HSLM"
+model = ["moving_force", "static"]
+dt = 0.002
+
+[bridge]
+element_lengths_m = [1.25, 1.25, 1.25, 1.25, 1.25, 1.25, 1.25, 1.25, 1.25, 1.25,
+                     1.25, 1.25, 1.25, 1.25, 1.25, 1.25, 1.25, 1.25, 1.25, 1.25]
+sections = [{ area_m2 = 6.0, inertia_m4 = 4.5, torsion_constant_m4 = 9.0 }]
+supports_m = [0.0, 25.0]
+youngs_modulus_Pa = 3.4e10
+poisson_ratio = 0.2
+density_kg_m3 = 2500.0
+damping_ratio = 0.02
+tracks_m = [2.0]
+points_m = { M = 12.5 }
+
+[train]
+kind = "hslm"
+name = "A4"
+
+[sampling]
+speeds_kmh = [160.0, 280.0]
+
+[outputs]
+points = ["M"]
+"""
+
+
+def test_inline_bridge_and_force_models(tmp_path):
+    path = write(tmp_path, INLINE)
+    camp = campaign.load(path)
+    out = campaign.run(camp, out=tmp_path / "r", jobs=1, progress=False)
+    runs = pd.read_parquet(out / "runs.parquet")
+    assert list(runs.model) == ["moving_force", "moving_force", "static", "static"]
+    assert runs.dx_m.isna().all() and "body_acc_max_m_s2" not in runs
+    # the static model's deflection does not depend on speed; the dynamic one does
+    static = runs[runs.model == "static"].defl_M_max_m.to_numpy()
+    dyn = runs[runs.model == "moving_force"].defl_M_max_m.to_numpy()
+    assert static[0] == pytest.approx(static[1], rel=1e-3)
+    assert abs(dyn[1] - dyn[0]) > 1e-3 * dyn[0]
+    assert (runs.limit_en1990_deck_acc_ballasted_utilisation[runs.model == "static"] == 0).all()

@@ -294,15 +294,21 @@ class _Profiles:
     def q_at(self, k0, k1):
         """k·r + c·v·r′ (nc, n_coupled, B) for the coupled axles at steps k0..k1-1."""
         out = np.empty((k1 - k0, self.coupled.size, self.batch))
-        steps = np.arange(k0, k1)
         for cols, qh, qph, start, sign, weights in self.groups:
             for col, i0, sg, w in zip(cols, start, sign, weights, strict=True):
-                idx = i0 + sg * steps
+                # the grid rows i0 + sg·k for k0 <= k < k1 are consecutive: take views
+                if sg > 0:
+                    a, b = i0 + k0, i0 + k1
+                    rows = (qh[a:b], qph[a:b], qh[a + 1:b + 1], qph[a + 1:b + 1])
+                else:
+                    a, b = i0 - k1 + 1, i0 - k0 + 1
+                    rows = (qh[a:b][::-1], qph[a:b][::-1], qh[a + 1:b + 1][::-1],
+                            qph[a + 1:b + 1][::-1])
                 o = out[:, col]
-                np.multiply(qh[idx], w[0], out=o)
-                o += w[1] * qph[idx]
-                o += w[2] * qh[idx + 1]
-                o += w[3] * qph[idx + 1]
+                np.multiply(rows[0], w[0], out=o)
+                o += w[1] * rows[1]
+                o += w[2] * rows[2]
+                o += w[3] * rows[3]
         return out
 
     def r2_at(self, x, cols):
