@@ -124,7 +124,7 @@ def test_results_table_meta_and_histories(reference):
                 "torsion_B_max_rad", "stress_bottom_A_max_Pa", "acc_B_track1_max_m_s2",
                 "deck_twist_max_m", "body_acc_max_m_s2", "contact_force_min_N",
                 "unloading_ratio_max", "damage_tendon_A", "limit_uic_deflection_utilisation",
-                "limit_en1990_deck_acc_ballasted_ok", "track0_sigma_d1_m"):
+                "limit_en1990_deck_acc_ballasted_pass", "track0_sigma_d1_m"):
         assert col in runs.columns
     assert runs["bridge.damping_ratio"].nunique() == 2          # one draw per case
     assert runs.defl_C_max_m.nunique() == 10                     # every profile differs

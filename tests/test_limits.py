@@ -59,10 +59,10 @@ def test_check_arrays_gives_per_passage_utilisation():
     rows = limits.check(values, speed_kmh=np.array([250.0, 150.0]))
     uic = rows[(rows.code == "UIC") & (rows.quantity == "deflection_ratio")].iloc[0]
     np.testing.assert_allclose(uic.utilisation, [1e-4 * 1700, 7e-4 * 1700])
-    np.testing.assert_array_equal(uic.ok, [True, False])
+    np.testing.assert_array_equal(uic["pass"], [True, False])
     tw = rows[rows.quantity == "deck_twist"].iloc[0]
     np.testing.assert_allclose(tw.limit, [1.5e-3, 3.0e-3])
-    np.testing.assert_array_equal(tw.ok, [True, True])
+    np.testing.assert_array_equal(tw["pass"], [True, True])
 
 
 def test_check_a_response():
@@ -70,7 +70,7 @@ def test_check_a_response():
     res = vm.simulate(bridge, vm.Passage(vm.trains.ktx(15), 300.0), model="3d", duration=2.0)
     table = limits.check(res)
     assert set(table.code) == {"UIC", "Shinkansen", "EN 1990"}
-    assert table.ok.all()
+    assert table["pass"].all()
     span1 = table[(table.code == "UIC") & (table.location == "span 1")].value.iloc[0]
     assert span1 == pytest.approx(np.abs(res.deflection("A")).max() / 25.0, rel=1e-12)
     assert len(limits.twist_windows(bridge)) == 6 + 3

@@ -66,3 +66,15 @@ def test_limit_and_peak_tables():
     peaks = reliability.peak_table(runs)
     assert peaks.quantity.tolist() == ["defl_A_max_m"]
     assert peaks.return_100.iloc[0] > peaks.p95.iloc[0]
+
+
+def test_quantity_threshold_table():
+    rng = np.random.default_rng(3)
+    runs = pd.DataFrame({"defl_A_max_m": rng.gumbel(3e-4, 2e-5, 2000)})
+    thr = 3.6e-4
+    p_true = scipy.stats.gumbel_r.sf(thr, 3e-4, 2e-5)
+    q = reliability.quantity_table(runs, {"defl_A_max_m": thr})
+    assert q.p_low.iloc[0] <= p_true <= q.p_high.iloc[0]
+    assert q.p_fitted.iloc[0] == pytest.approx(p_true, rel=0.3)
+    with pytest.raises(ValueError, match="not a column"):
+        reliability.quantity_table(runs, {"defl_Z_max_m": 1.0})

@@ -142,11 +142,11 @@ def cmd_check(args):
     table = limits.check(res)
     print("\ncode checks")
     print(f"{'code':<11} {'clause':<34} {'quantity':<18} {'location':<28} {'value':>10} "
-          f"{'limit':>10} {'util':>7} ok")
+          f"{'limit':>10} {'util':>7} pass")
     for _, r in table.iterrows():
         print(f"{r.code:<11} {r.clause[:34]:<34} {r.quantity:<18} {r.location[:28]:<28} "
               f"{float(r.value):10.3e} {float(r.limit):10.3e} {float(r.utilisation):7.4f} "
-              f"{'yes' if r.ok else 'NO'}")
+              f"{'yes' if r['pass'] else 'NO'}")
 
 
 def cmd_run(args):
@@ -204,7 +204,23 @@ def cmd_summary(args):
     print()
     cols = ["quantity", "mean", "p95", "max", "fit", "return_10000"]
     print(peaks[cols].to_string(index=False, float_format=lambda v: f"{v:.4g}"))
-    print(f"\nwritten: {out / 'summary_limits.csv'}, {out / 'summary_peaks.csv'}")
+    written = [out / "summary_limits.csv", out / "summary_peaks.csv"]
+    if args.threshold:
+        thresholds = {}
+        for item in args.threshold:
+            name, _, value = item.partition("=")
+            try:
+                thresholds[name] = float(value)
+            except ValueError:
+                raise UserError(f"--threshold {item!r}: give COLUMN=VALUE, e.g. "
+                                "defl_C_max_m=0.0005") from None
+        q = reliability.quantity_table(runs, thresholds, method=args.method)
+        q.to_csv(out / "summary_thresholds.csv", index=False)
+        written.append(out / "summary_thresholds.csv")
+        print()
+        print(q[["quantity", "threshold", "n", "k", "p", "p_low", "p_high", "beta",
+                 "p_fitted"]].to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+    print(f"\nwritten: {', '.join(map(str, written))}")
 
 
 def _latest_results(root="results"):
@@ -229,6 +245,16 @@ def cmd_report(args):
             print(f"report: {out[key]}")
 
 
+def _passage_options(p, speed=True):
+    p.add_argument("--bridge", default="song_choi_3span")
+    p.add_argument("--train", default="ktx:15", help="ktx[:N[:paper]], hslm:A1..A10 or TOML")
+    if speed:
+        p.add_argument("--speed", type=float, default=300.0, help="km/h")
+    p.add_argument("--model", choices=MODELS, default="3d")
+    p.add_argument("--track", type=int, default=0)
+    p.add_argument("--dt", type=float, default=1e-3, help="s")
+
+
 def build_parser():
     parser = argparse.ArgumentParser(prog="vbi-mc", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -238,35 +264,21 @@ def build_parser():
     p.add_argument("-n", type=int, default=10, help="number of modes")
     p.set_defaults(func=cmd_modes)
 
-    p = sub.add_parser("passage", help="peak responses of one passage on smooth track")
-    p.add_argument("--bridge", default="song_choi_3span")
-    p.add_argument("--train", default="ktx:15", help="ktx[:N[:paper]], hslm:A1..A10 or TOML")
-    p.add_argument("--speed", type=float, default=300.0, help="km/h")
-    p.add_argument("--model", choices=MODELS, default="3d")
-    p.add_argument("--track", type=int, default=0)
+    p = sub.add_parser("passage", help="peak responses of one passage")
+    _passage_options(p)
     p.add_argument("--direction", type=int, default=1)
-    p.add_argument("--dt", type=float, default=1e-3, help="s")
     p.add_argument("--psd", help="irregularity PSD family (sncf, german, fra); default smooth")
     p.add_argument("--samples", type=int, default=1, help="number of track profiles")
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=cmd_passage)
 
     p = sub.add_parser("sweep", help="peak deflection and torsion at the points against speed")
-    p.add_argument("--bridge", default="song_choi_3span")
-    p.add_argument("--train", default="ktx:15", help="ktx[:N[:paper]], hslm:A1..A10 or TOML")
+    _passage_options(p, speed=False)
     p.add_argument("--speeds", default="200,250,300,350,400", help="km/h, comma-separated")
-    p.add_argument("--model", choices=MODELS, default="3d")
-    p.add_argument("--track", type=int, default=0)
-    p.add_argument("--dt", type=float, default=1e-3, help="s")
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("check", help="one passage: stresses, fatigue damage and code checks")
-    p.add_argument("--bridge", default="song_choi_3span")
-    p.add_argument("--train", default="ktx:15", help="ktx[:N[:paper]], hslm:A1..A10 or TOML")
-    p.add_argument("--speed", type=float, default=300.0, help="km/h")
-    p.add_argument("--model", choices=MODELS, default="3d")
-    p.add_argument("--track", type=int, default=0)
-    p.add_argument("--dt", type=float, default=1e-3, help="s")
+    _passage_options(p)
     p.add_argument("--detail", default="post-tensioning curved tendons in steel ducts",
                    help="S-N curve: an EN 1992-1-1 steel or EN1993:<category>")
     p.add_argument("--cover", type=float, default=0.15, help="tendon height above the bottom "
@@ -291,6 +303,8 @@ def build_parser():
     p.add_argument("results", help="results directory")
     p.add_argument("--method", choices=("exact", "wilson"), default="exact",
                    help="binomial interval")
+    p.add_argument("--threshold", action="append", metavar="COLUMN=VALUE",
+                   help="also the exceedance of a quantity above a value (repeatable)")
     p.set_defaults(func=cmd_summary)
 
     p = sub.add_parser("report", help="HTML and PDF serviceability report of a campaign")

@@ -12,7 +12,7 @@ named with their unit:
 ``body_acc_max_m_s2``                                 peak |car-body acceleration| of any body
 ``contact_force_min_N``, ``unloading_ratio_max``, ``contact_lost``   axles while on the bridge
 ``damage_<detail>``, ``stress_range_max_<detail>_Pa`` Miner damage per passage, largest range
-``limit_<id>_value`` / ``_utilisation`` / ``_ok`` / ``_location``   each check, at its
+``limit_<id>_value`` / ``_utilisation`` / ``_pass`` / ``_location``   each check, at its
                                                       governing location
 """
 
@@ -138,6 +138,6 @@ def passage_table(res, points, details=(), checks=limits.DEFAULT_LIMITS, residue
         key = limit_id(lim)
         cols[f"limit_{key}_value"] = value[where, b]
         cols[f"limit_{key}_utilisation"] = util[where, b]
-        cols[f"limit_{key}_ok"] = util[where, b] <= 1.0
+        cols[f"limit_{key}_pass"] = util[where, b] <= 1.0
         cols[f"limit_{key}_location"] = np.asarray(rows.location.to_numpy())[where]
     return pd.DataFrame(cols)

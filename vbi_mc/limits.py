@@ -266,6 +266,6 @@ def check(values, limits=DEFAULT_LIMITS, speed_kmh=None):
             rows.append(dict(code=lim.code, clause=lim.clause, quantity=lim.quantity,
                              location=location, value=value, limit=limit, unit=lim.unit,
                              utilisation=util if np.ndim(util) else float(util),
-                             ok=(util <= 1.0) if np.ndim(util) else bool(util <= 1.0),
+                             **{"pass": (util <= 1.0) if np.ndim(util) else bool(util <= 1.0)},
                              status=lim.status))
     return pd.DataFrame(rows)

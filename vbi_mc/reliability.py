@@ -125,6 +125,34 @@ def limit_table(runs, design="grid_mc", confidence=0.95, method="exact", target_
     return pd.DataFrame(rows)
 
 
+def quantity_table(runs, thresholds, confidence=0.95, method="exact", target_cov=0.1):
+    """Exceedance statistics of chosen quantities above chosen thresholds.
+
+    Parameters
+    ----------
+    thresholds : dict
+        column of ``runs`` → threshold in the column's unit.
+    """
+    rows = []
+    for col, thr in thresholds.items():
+        if col not in runs:
+            raise ValueError(f"quantity {col!r} is not a column of the results; e.g. "
+                             f"{[c for c in runs.columns if c.startswith('defl_')][:3]}")
+        x = runs[col].to_numpy(dtype=float)
+        stats = exceedance(x, float(thr), confidence, method, target_cov)
+        fit = fit_extreme(x)
+        row = dict(quantity=col, threshold=float(thr), max=float(np.nanmax(x)), **stats)
+        if fit is not None:
+            kind, c, loc, scale = fit
+            tail = (scipy.stats.genextreme.sf(thr, c, loc, scale) if kind == "gev"
+                    else scipy.stats.gumbel_r.sf(thr, loc, scale))
+            row["p_fitted"] = float(tail)
+        else:
+            row["p_fitted"] = math.nan
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
 PEAK_PREFIXES = ("defl_", "torsion_", "acc_", "deck_twist", "twist_uic", "body_acc",
                  "unloading_ratio", "stress_range_max_", "damage_")
 

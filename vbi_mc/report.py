@@ -420,11 +420,24 @@ def _reliability(data):
     cols = [c for c in runs.columns if c.startswith("limit_") and c.endswith("_utilisation")]
     if not cols:
         return []
+    import scipy.stats
+
     fig, ax = plt.subplots(figsize=(8.0, 4.6))
     for c in cols:
         u = np.sort(runs[c].to_numpy(float))
+        u = u[np.isfinite(u)]
+        if u.size == 0:
+            continue
         p = 1.0 - np.arange(1, u.size + 1) / (u.size + 1)
-        ax.semilogy(u, p, lw=1.0, label=c.removeprefix("limit_").removesuffix("_utilisation"))
+        line, = ax.semilogy(u, p, lw=1.0,
+                            label=c.removeprefix("limit_").removesuffix("_utilisation"))
+        fit = reliability.fit_extreme(u)
+        if fit is not None:
+            kind, cc, loc, scale = fit
+            grid = np.linspace(u[0], max(u[-1], reliability.return_level(fit, 1e4)), 200)
+            tail = (scipy.stats.genextreme.sf(grid, cc, loc, scale) if kind == "gev"
+                    else scipy.stats.gumbel_r.sf(grid, loc, scale))
+            ax.semilogy(grid, tail, ls="--", lw=0.8, color=line.get_color())
     ax.axvline(1.0, color="k", lw=1)
     ax.set_xlabel("utilisation = value / limit (-)")
     ax.set_ylabel("probability of exceedance per passage (-)")
@@ -446,8 +459,10 @@ def _reliability(data):
     peaks = peaks[["quantity", "n", "mean", "std", "p95", "max", "fit", "return_100",
                    "return_10000"]].rename(columns={"return_100": "1 in 100",
                                                     "return_10000": "1 in 1e4"})
-    return [Figure("exceedance", "Empirical exceedance curves of every check's utilisation "
-                   "(a check fails where its curve passes 1).", fig),
+    ax.set_ylim(bottom=1e-5)
+    return [Figure("exceedance", "Exceedance curves of every check's utilisation: empirical "
+                   "(solid) and the fitted extreme-value tail (dashed); a check fails where "
+                   "its curve passes 1.", fig),
             Table("reliability", "Probability of exceedance, reliability index, extreme-value "
                   "return levels of the utilisation (GEV by maximum likelihood, Gumbel where "
                   "the GEV shape is implausible or n < 30) and the passages needed for a 10 % "
