@@ -8,6 +8,9 @@ The public entry points::
     res.deflection("B"), res.torsion("B"), res.to_frame()
 """
 
+from . import vector_width  # noqa: F401  (before any numba code: it sets the vector width)
+
+# isort: split
 from . import bridges, trains
 from .bridge import Bridge, Modes, Section
 from .contact import HertzContact

@@ -22,8 +22,8 @@ The batch is processed in tiles of W profiles (8 or 64, `tile_width`; tile-major
 (tiles, rows, W)). A tile row is a block of W lanes held in registers (a tuple of W/8 tuples
 of 8 floats), which LLVM's SLP vectoriser packs into vector instructions — `compiled` turns it on,
 numba leaves it off by default. The lanes do the same arithmetic in the same order, without
-fast-math (no reassociation, no fused multiply-add), so a profile's result does not depend on
-the tile, its width, the batch or its size.
+fast-math (no reassociation), the multiply-adds of `_axpy` fused explicitly (`_fma`), so a
+profile's result does not depend on the tile, its width, the batch or its size.
 """
 
 from __future__ import annotations
@@ -32,7 +32,8 @@ import contextlib
 
 import numba
 import numpy as np
-from numba.extending import overload
+from numba.core import types
+from numba.extending import intrinsic, overload
 
 _OPTIONS = dict(cache=True, nogil=True)
 _jit = numba.njit(**_OPTIONS)
@@ -122,10 +123,23 @@ def _fill8(v):
     return (v, v, v, v, v, v, v, v)
 
 
+@intrinsic
+def _fma(typingctx, a, b, c):
+    """a·b + c rounded once (LLVM's fma): the same in every lane, unlike fast-math contraction,
+    which LLVM may apply to some lanes' code and not others'."""
+    sig = types.float64(types.float64, types.float64, types.float64)
+
+    def codegen(context, builder, signature, args):
+        fn = builder.module.declare_intrinsic("llvm.fma", [a.type for a in args])
+        return builder.call(fn, args)
+
+    return sig, codegen
+
+
 @_lane
 def _axpy8(t, v, u):
-    return (t[0] + v * u[0], t[1] + v * u[1], t[2] + v * u[2], t[3] + v * u[3],
-            t[4] + v * u[4], t[5] + v * u[5], t[6] + v * u[6], t[7] + v * u[7])
+    return (_fma(v, u[0], t[0]), _fma(v, u[1], t[1]), _fma(v, u[2], t[2]), _fma(v, u[3], t[3]),
+            _fma(v, u[4], t[4]), _fma(v, u[5], t[5]), _fma(v, u[6], t[6]), _fma(v, u[7], t[7]))
 
 
 @_lane
@@ -468,15 +482,16 @@ def _ov_hermite(w, s0, s1, t0, t1):
 
 
 @_jit
-def _gemm(out, mats, i, m, n, x, like):
-    """out[j] += Σ_{k<m} mats[i, k, j]·x[k] (j < n): step i's matrix (stored transposed) times
-    a tile. Each output row is summed in registers over k (in increasing k), then stored once.
-    Indexing ``mats`` in place, not through a view, keeps reference counting out of the step."""
+def _gemm(out, mats, i, m, n, x, like, o=0):
+    """out[o + j] += Σ_{k<m} mats[i, k, j]·x[k] (j < n): step i's matrix (stored transposed)
+    times a tile. Each output row is summed in registers over k (in increasing k), then stored
+    once. Indexing ``mats`` in place, not through a view, keeps reference counting out of the
+    step."""
     for j in range(n):
-        t = _get(out, j, like, 0)
+        t = _get(out, o + j, like, 0)
         for k in range(m):
             t = _axpy(t, mats[i, k, j], _get(x, k, like, 0))
-        _put(out, j, 0, t)
+        _put(out, o + j, 0, t)
 
 
 @_jit
@@ -652,6 +667,61 @@ def _record(out, i, tile, eta, pb, z, pv, a0, rows, like):
 
 
 @_jit
+def _channels(rows_t, residual, targets, buffers, s, p, i, tile, n, eta, pb, force, consts, like):
+    """The step's values of the channels kept (`recording.PointRecorder`), for one tile: the
+    kept modes' part of each output row, plus, when modes were left out, the residual mode
+    (`residual_mode`) driven by its static part ys = ys0 + Σ_j coef_j·F_j (the axles on the
+    bridge); then each row into its history and/or running extremes.
+
+    ``rows_t`` = (displacement rows, acceleration rows) in modal coordinates, transposed
+    (1, modes, rows); ``residual`` = (coefᵀ (steps, axles, rows), ys0 (steps, rows), k, c);
+    ``targets`` = (histories (steps, columns, tiles, W), history column of each row (-1: none),
+    highs and lows (1, rows, tiles, W), extremes row of each row, the chunk's first step);
+    ``buffers`` = scratch (rows, W), (rows, W), (modes, W); ``s``, ``p`` the residual mode's
+    history vectors of the tile (rows, W), updated.
+    """
+    disp_t, acc_t = rows_t
+    coef_t, ys0, k, c = residual
+    hist, hist_at, high, low, peak_at, k0 = targets
+    y, ys, acc = buffers
+    a0, k1, k2, k3 = consts
+    nb, n_disp, n_acc = eta.shape[0], disp_t.shape[2], acc_t.shape[2]
+    zero = _fill(0.0, like)
+    for m in range(nb):
+        _put(acc, m, 0, _lin2(a0, _get(eta, m, like, 0), 1.0, _get(pb, m, like, 0)))
+    for r in range(n_disp + n_acc):
+        _put(y, r, 0, zero)
+    _gemm(y, disp_t, 0, nb, n_disp, eta, like)
+    _gemm(y, acc_t, 0, nb, n_acc, acc, like, n_disp)
+    n_rho = coef_t.shape[2]
+    if n_rho:
+        for q in range(n_rho):
+            _put(ys, q, 0, _fill(ys0[i, q], like))
+        _gemm(ys, coef_t, i, n, n_rho, force, like)
+        inv = 1.0 / (a0 + 0.5 * k1 * c + k)
+        for q in range(n_disp):
+            sq, pq = _get(s, q, like, 0), _get(p, q, like, 0)
+            u = _scale(inv, _axpy(_axpy(pq, c, sq), k, _get(ys, q, like, 0)))
+            _put(y, q, 0, _axpy(_get(y, q, like, 0), 1.0, u))
+            _put(p, q, 0, _sub(_lin2(k2, u, k3, sq), pq))
+            _put(s, q, 0, _lin2(k1, u, 1.0, sq))
+        for q in range(n_disp, n_rho):
+            sq, pq = _get(s, q, like, 0), _get(p, q, like, 0)
+            u = _scale(inv, _axpy(_axpy(pq, c, sq), k, _get(ys, q, like, 0)))
+            _put(y, q, 0, _axpy(_get(y, q, like, 0), 1.0, _lin2(a0, u, 1.0, pq)))
+            _put(p, q, 0, _sub(_lin2(k2, u, k3, sq), pq))
+            _put(s, q, 0, _lin2(k1, u, 1.0, sq))
+    for r in range(n_disp + n_acc):
+        h, e = hist_at[r], peak_at[r]
+        if h >= 0:
+            _put3(hist, k0 + i, h, tile, 0, _get(y, r, like, 0))
+        if e >= 0:
+            v = _get(y, r, like, 0)
+            _put3(high, 0, e, tile, 0, _maximum(_get3(high, 0, e, tile, like, 0), v))
+            _put3(low, 0, e, tile, 0, _minimum(_get3(low, 0, e, tile, like, 0), v))
+
+
+@_jit
 def _csr_row(indptr, indices, data, r, z, pv, a0, like):
     """Row r of a CSR matrix over the stacked [z; z̈] times the tile (z̈ = a0·z − p_v)."""
     nv = z.shape[0]
@@ -700,7 +770,7 @@ def _record_forces(out_force, i, tile, n, act, on, force, full, q, mr2, axle, z,
 
 
 @_jit
-def run_chunk(ws, veh, st, out, first, profiles, consts, full_forces, like):
+def run_chunk(ws, veh, st, out, first, profiles, consts, full_forces, rec, like):
     """Advance the state ``st`` through chunk steps first..n-1, writing ``out`` at each.
 
     Parameters
@@ -726,6 +796,10 @@ def run_chunk(ws, veh, st, out, first, profiles, consts, full_forces, like):
         output rows (``veh.out_rows``); otherwise the forces of the axles on the bridge and, in
         ``out.vehicle``, the step's smallest force, largest unloading and largest |output row|
         (`_record_peaks`).
+    rec : recording.Channels
+        Without ``full_forces``: the channels kept (`_channels`); their values at each step go
+        into the histories and running extremes of the `PointStore` (tile by tile) instead of
+        η and η̈ into ``out``.
     like : tuple
         A block of W lanes (`like`), giving the tile width to the compiler.
 
@@ -742,7 +816,10 @@ def run_chunk(ws, veh, st, out, first, profiles, consts, full_forces, like):
     axle = (veh.s_idx, veh.s_val, veh.load, veh.kh, veh.c)
     m_csr = (veh.m_indptr, veh.m_indices, veh.m_data)
     c_csr = (veh.c_indptr, veh.c_indices, veh.c_data)
-    no_rows = (veh.out_rows[0][:1], veh.out_rows[1], veh.out_rows[2])
+    rows_t = (rec.disp_t, rec.acc_t)
+    residual = (rec.coef_t, rec.ys0, rec.k, rec.c)
+    targets = (rec.hist, rec.hist_at, rec.high, rec.low, rec.peak_at, rec.k0)
+    buffers = (rec.y, rec.ys, rec.acc)
     for i in range(first, n_act.shape[0]):
         n = n_act[i]
         for t in range(st.sb.shape[0]):
@@ -759,7 +836,8 @@ def run_chunk(ws, veh, st, out, first, profiles, consts, full_forces, like):
             if full_forces:
                 _record(out, i, t, eta, pb, z, pv, a0, veh.out_rows, like)
             else:
-                _record(out, i, t, eta, pb, z, pv, a0, no_rows, like)
+                _channels(rows_t, residual, targets, buffers, rec.s[t], rec.p[t], i, t, n, eta,
+                          pb, force, consts, like)
                 _record_peaks(out.vehicle, i, t, n, act, veh.load, force, veh.out_rows, z, pv,
                               a0, like)
             _record_forces(out.force, i, t, n, act, on, force, full_forces, q, mr2, axle, z,
@@ -883,15 +961,15 @@ def point_rows(y, first, coef, ys0, force, s, p, k, c, consts, start, on_acc, k0
 
 @_jit
 def residual_coefficients(rows0, elem, rho_el, out):
-    """out[t, q, a] = Σ_k rows0[t, a, k]·rho_el[elem[t, a], k, q]: the static residual of row q
+    """out[t, a, q] = Σ_k rows0[t, a, k]·rho_el[elem[t, a], k, q]: the static residual of row q
     per unit force of axle a at step t (`recording._Residual.static`), without gathering
     rho_el per axle and step."""
     steps, axles, dofs = rows0.shape
     for t in range(steps):
         for a in range(axles):
             e = elem[t, a]
-            for q in range(out.shape[1]):
+            for q in range(out.shape[2]):
                 v = 0.0
                 for k in range(dofs):
                     v += rows0[t, a, k] * rho_el[e, k, q]
-                out[t, q, a] = v
+                out[t, a, q] = v

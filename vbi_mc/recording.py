@@ -13,6 +13,7 @@ vehicle outputs, in memory that does not grow with the number of modes.
 
 from __future__ import annotations
 
+from collections import namedtuple
 from functools import cached_property
 
 import numpy as np
@@ -20,6 +21,24 @@ import numpy as np
 from . import kernel
 from .modal import axle_rows
 from .response import ModalStore, Response
+
+Channels = namedtuple("Channels", "disp_t acc_t coef_t ys0 k c hist hist_at high low peak_at k0 "
+                      "s p y ys acc")
+Channels.__doc__ = """What the kernel needs to record a point recording's channels in the step
+(`vbi_mc.kernel._channels`): the output rows in modal coordinates (transposed), the residual
+mode's static part for the chunk (coefᵀ, ys0) and its oscillator (k, c, history vectors s, p by
+tile), the store's histories and extremes seen by tile with where each row goes, the chunk's
+first step and scratch tiles."""
+
+
+def _no_channels(integ):
+    """The empty `Channels` of a full recording (the kernel then keeps the modes instead)."""
+    w, nb = integ.width, integ.nb
+    return Channels(np.zeros((1, nb, 0)), np.zeros((1, nb, 0)), np.zeros((1, 0, 0)),
+                    np.zeros((1, 0)), 0.0, 0.0, np.zeros((1, 0, 1, w)), np.zeros(0, np.intp),
+                    np.zeros((1, 0, 1, w)), np.zeros((1, 0, 1, w)), np.zeros(0, np.intp), 0,
+                    np.zeros((1, 0, w)), np.zeros((1, 0, w)), np.zeros((0, w)),
+                    np.zeros((0, w)), np.zeros((0, w)))
 
 
 class _Residual:
@@ -33,15 +52,15 @@ class _Residual:
         self.rho_el = np.ascontiguousarray(rho[:, integ.bridge.element_dofs].transpose(1, 2, 0))
 
     def static(self, ch):
-        """The static residual c·R·Σ N_aᵀF_a of a chunk as ys0 + coef·F: coef (nc, rows, r)
-        multiplies the forces of the chunk's r axles on the bridge, ys0 (nc, rows) is what the
-        moving forces (not coupled) add."""
-        coef = np.empty((ch.nc, self.rho.shape[0], ch.r))
+        """The static residual c·R·Σ N_aᵀF_a of a chunk as ys0 + Σ_a coefᵀ[:, a]·F_a: coefᵀ
+        (nc, r, rows) multiplies the forces of the chunk's r axles on the bridge, ys0 (nc, rows)
+        is what the moving forces (not coupled) add."""
+        coef = np.empty((ch.nc, ch.r, self.rho.shape[0]))
         kernel.residual_coefficients(np.ascontiguousarray(ch.rows0_act),
                                      np.ascontiguousarray(ch.elem_act), self.rho_el, coef)
         if ch.nodal_forces is not None:          # the moving forces: nodal loads times c·R
             return coef, np.ascontiguousarray(ch.nodal_forces @ self.rho.T)
-        return coef, np.zeros(coef.shape[:2])
+        return coef, np.zeros((ch.nc, coef.shape[2]))
 
 
 class FullRecorder:
@@ -51,6 +70,11 @@ class FullRecorder:
 
     def vehicle_rows(self, integ):
         return np.eye(2 * integ.veh.n)      # z and z̈
+
+    def channels(self, ch, out):
+        if ch.k0 == 0:
+            self.empty = _no_channels(self.integ)
+        return self.empty
 
     def begin(self, integ):
         nt, nb, nv, B = integ.t.size, integ.nb, integ.veh.n, integ.batch
@@ -140,8 +164,10 @@ class StaticResidual:
 class PointRecorder:
     """Keeps the channels of a `PointStore` and the peaks of the vehicle outputs.
 
-    The modal coordinates of a chunk become channel values in one matrix product at the chunk's
-    end; memory is O(n_t·histories·B) plus the chunk buffers.
+    The kernel computes the channel values from the modal coordinates at each step, adds the
+    residual mode and puts them into the store's histories and extremes (`kernel._channels`);
+    the first step of a run, the initial state, is recorded here. Memory is O(n_t·histories·B)
+    plus one tile's buffers, whatever the number of modes.
     """
 
     full_forces = False
@@ -157,45 +183,76 @@ class PointRecorder:
 
     def begin(self, integ):
         self.integ = integ
-        nt, nv, B = integ.t.size, integ.veh.n, integ.batch
+        nt, nv, nb = integ.t.size, integ.veh.n, integ.nb
+        w, padded = integ.width, integ.padded
+        tiles = padded // w
         phi = integ.phi
-        disp, acc, self.targets = self.store.rows(np.eye(integ.bridge.n_dof))
+        disp, acc, targets = self.store.rows(np.eye(integ.bridge.n_dof))
         self.rows_disp, self.rows_acc = disp @ phi, acc @ phi
         self.n_disp = disp.shape[0]
+        n_rows = self.n_disp + acc.shape[0]
         self.residual = None
-        n_rho = 0
+        n_rho, k, c = 0, 0.0, 0.0
         if integ.basis.residual:
             rho = integ.basis.residual_rows(np.vstack([disp, acc]))
             self.residual = _Residual(integ, rho)
-            n_rho = rho.shape[0]
-        self.res_state = (np.zeros((n_rho, B)), np.zeros((n_rho, B)))
-        self.dest = [self.store.destinations(self.targets, on_acc) for on_acc in (False, True)]
-        self.tmp = np.zeros(B)
-        self.store.allocate(nt, B)
+            n_rho, k, c = rho.shape[0], float(self.residual.k), float(self.residual.c)
+        self.dest = [self.store.destinations(targets, on_acc) for on_acc in (False, True)]
+        store = self.store
+        store.allocate(nt, padded)                 # padded lanes are cut off in `finish`
+
+        def by_tile(a):
+            return a.reshape(a.shape[:-1] + (tiles, w))
+
+        self.fixed = dict(
+            disp_t=np.ascontiguousarray(self.rows_disp.T[None]),
+            acc_t=np.ascontiguousarray(self.rows_acc.T[None]), k=k, c=c,
+            hist=by_tile(store.hist), high=by_tile(store.high[None]),
+            low=by_tile(store.low[None]),
+            hist_at=np.concatenate([d[0] for d in self.dest]),
+            peak_at=np.concatenate([d[1] for d in self.dest]),
+            s=np.zeros((tiles, n_rho, w)), p=np.zeros((tiles, n_rho, w)),
+            y=np.zeros((n_rows, w)), ys=np.zeros((n_rho, w)), acc=np.zeros((nb, w)))
         self.vehicle = None
         if nv:
+            B = integ.batch
             self.vehicle = dict(labels=integ.veh.labels,
                                 min_force_on_bridge=np.full((nt, B), np.inf),
                                 max_unloading_on_bridge=np.full((nt, B), -np.inf),
                                 peak_body_acceleration=np.zeros(B))
 
-    def chunk(self, ch, out):
-        # the residual mode, the histories and the running extremes in one pass over the chunk
-        integ, store = self.integ, self.store
+    def channels(self, ch, out):
+        """The kernel's `Channels` for a chunk; in the first, the initial state recorded."""
         if self.residual is not None:
-            coef, ys0 = self.residual.static(ch)
-            force = np.ascontiguousarray(out.force[:, :coef.shape[2]])   # unit stride: SIMD
-            k, c = self.residual.k, self.residual.c
+            coef_t, ys0 = self.residual.static(ch)
         else:
-            coef, ys0 = np.zeros((ch.nc, 0, 0)), np.zeros((ch.nc, 0))
-            force, k, c = np.zeros((ch.nc, 0, self.tmp.size)), 0.0, 0.0
+            coef_t, ys0 = np.zeros((ch.nc, 0, 0)), np.zeros((ch.nc, 0))
+        if ch.k0 == 0:
+            self._first_step(coef_t, ys0, out)
+        return Channels(coef_t=coef_t, ys0=ys0, k0=ch.k0, **self.fixed)
+
+    def _first_step(self, coef_t, ys0, out):
+        """Step 0 (the state at rest) as the kernel records the others, with the residual mode
+        started at rest (`kernel.point_rows`)."""
+        store, fixed = self.store, self.fixed
+        padded = out.eta.shape[2]
+        coef = np.ascontiguousarray(coef_t[:1].transpose(0, 2, 1))
+        force = np.ascontiguousarray(out.force[:1, :coef.shape[2]])
+        n_rho = fixed["s"].shape[1]
+        s, p = np.zeros((n_rho, padded)), np.zeros((n_rho, padded))
+        k, c = fixed["k"], fixed["c"]
         for on_acc, rows, modal, first in ((False, self.rows_disp, out.eta, 0),
                                            (True, self.rows_acc, out.acc, self.n_disp)):
-            y = np.matmul(rows, modal)          # (nc, rows, B)
+            y = np.ascontiguousarray((rows @ modal[0])[None])
             hist_at, peak_at = self.dest[on_acc]
-            kernel.point_rows(y, first, coef, ys0, force, *self.res_state, k, c, integ.consts,
-                              ch.k0 == 0, on_acc, ch.k0, store.hist, hist_at, store.high,
-                              store.low, peak_at, self.tmp)
+            kernel.point_rows(y, first, coef, ys0[:1], force, s, p, k, c, self.integ.consts,
+                              True, on_acc, 0, store.hist, hist_at, store.high, store.low,
+                              peak_at, np.zeros(padded))
+        tiles, _, w = fixed["s"].shape
+        for name, a in (("s", s), ("p", p)):
+            fixed[name][:] = a.reshape(n_rho, tiles, w).transpose(1, 0, 2)
+
+    def chunk(self, ch, out):
         if self.vehicle is not None:
             self._vehicle(ch, out)
 
@@ -209,6 +266,12 @@ class PointRecorder:
                    out=veh["peak_body_acceleration"])
 
     def finish(self):
-        integ = self.integ
-        return Response(integ.t, integ.bridge, integ.passages, integ.model, self.store,
-                        integ.axles, self.vehicle)
+        integ, store = self.integ, self.store
+        if integ.padded != integ.batch:
+            cut = slice(0, integ.batch)
+            store.hist = np.ascontiguousarray(store.hist[..., cut])
+            store.high = np.ascontiguousarray(store.high[..., cut])
+            store.low = np.ascontiguousarray(store.low[..., cut])
+            store._hist_extremes = None
+        return Response(integ.t, integ.bridge, integ.passages, integ.model, store, integ.axles,
+                        self.vehicle)

@@ -705,23 +705,25 @@ class _Integrator:
         slot = np.full(na, -1, dtype=np.intp) if self.irr is None else self.irr.slot
         profiles = (np.zeros((4, 2, padded)),) if self.irr is None else self.irr.padded(padded)
         veh = self.veh.data(slot, len(profiles), recorder.vehicle_rows(self))
-        self.slot = slot
+        self.slot, self.width, self.padded = slot, width, padded
         st = State(*(np.zeros((tiles, n, width)) for n in (nb, nb, nv, nv)))
         scratch = dict(q=na, mr2=na, zhat=nv, f=na, force=na, delta=na, eta=nb)
         scratch = {k: np.zeros((n, width)) for k, n in scratch.items()}
         n_out = veh.out_rows[0].size - 1 if full else 3
-        out = Output(np.zeros((CHUNK, nb, padded)), np.zeros((CHUNK, nb, padded)),
+        steps = CHUNK if full else 1      # a point recording takes the modes' values in the step
+        out = Output(np.zeros((steps, nb, padded)), np.zeros((steps, nb, padded)),
                      np.zeros((CHUNK, na, padded)), np.zeros((CHUNK, n_out, padded)))
         recorder.begin(self)
         for ch in self.chunks():
             ws = Work(ch.data, self.c_modal, self.dinv, **scratch)
             if ch.k0 == 0:
                 self._initial(ch, veh, st, out, profiles, full)
+            channels = recorder.channels(ch, out)
             with kernel.compiled():
                 kernel.run_chunk(ws, veh, st, Output(*(_by_tile(a, width) for a in out)),
                                  1 if ch.k0 == 0 else 0,
                                  tuple(_by_tile(a, width) for a in profiles), self.consts, full,
-                                 like)
+                                 channels, like)
             nc = ch.nc
             recorder.chunk(ch, Output(*(a[:nc, :, :batch] for a in out)))
         return recorder.finish()
