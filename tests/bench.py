@@ -151,25 +151,35 @@ def _two_workers(args, modes):
         return time.perf_counter() - t0          # includes sending the profiles to the workers
 
 
-def _half_in_worker(n, k, modes):
+def _half_in_worker(n, k, modes, start_at=None):
     """One worker's half of the batch, its profiles made in the worker as a campaign's worker
-    makes them (from the seed): (start, end) of its simulate call on the shared wall clock."""
+    makes them (from the seed), its simulate call started at ``start_at`` (wall clock) when
+    given: (seconds the set-up took, start, end of simulate)."""
+    t0 = time.time()
     bridge, passage, prof, points = _batch_setup(n)
     half = (bridge, passage, prof[list(range(k, n, 2))], points)
+    setup = time.time() - t0
+    while start_at is not None and time.time() < start_at:
+        time.sleep(1e-3)
     start = time.time()
     _solve(half, modes)
-    return start, time.time()
+    return setup, start, time.time()
 
 
 def _two_workers_local(n, modes):
-    """Wall time from the first worker's start of simulate to the last one's end: the solver on
-    two cores, without sending profiles (what `_two_workers` also counts)."""
+    """Wall time from the first worker's start of simulate to the last one's end, both started
+    at the same moment after making their profiles: the solver on two cores, without sending
+    profiles (what `_two_workers` also counts) or waiting for the slower set-up.
+
+    The warm-up solves a batch of the same size, so that each worker has loaded the compiled
+    step of the same tile width before the timed call."""
     from joblib import Parallel, delayed, parallel_config
 
     with parallel_config(backend="loky", n_jobs=2, inner_max_num_threads=1):
-        Parallel()(delayed(_half_in_worker)(16, k, modes) for k in (0, 1))     # warm
-        spans = Parallel()(delayed(_half_in_worker)(n, k, modes) for k in (0, 1))
-    return max(e for _, e in spans) - min(s for s, _ in spans)
+        warm = Parallel()(delayed(_half_in_worker)(n, k, modes) for k in (0, 1))
+        start_at = time.time() + 1.5 * max(w[0] for w in warm) + 1.0
+        spans = Parallel()(delayed(_half_in_worker)(n, k, modes, start_at) for k in (0, 1))
+    return max(e for *_, e in spans) - min(s for _, s, _ in spans)
 
 
 def _peak_memory(fn):
@@ -205,23 +215,21 @@ def bench_batch():
     print(f"P2: {n} track profiles (SNCF-type PSD) of KTX(18) over song_choi_3span at 300 km/h, "
           "3d, dt = 1 ms, 100 m approach,")
     print("campaign recording (points A, B, C, mid-spans, twist windows); passages/s = 256 / "
-          "wall time of simulate")
-    print(f"  {'path':<16}{'1 process':>14}{'passages/s':>12}{'2 workers':>12}"
-          f"{'passages/s':>12}{'peak MiB':>10}")
+          "wall time of simulate.")
+    print("2 workers: each solves half the batch; 'sent' counts sending the profiles to the "
+          "workers, 'made' has each make its")
+    print("own from the seed (as a campaign's workers do), both started at once, from the first "
+          "start to the last end.")
+    print(f"  {'path':<16}{'1 process':>12}{'passages/s':>12}{'2 sent':>10}{'passages/s':>12}"
+          f"{'2 made':>10}{'passages/s':>12}{'peak MiB':>10}")
     for label, modes in PATHS:
         r = rows[label]
-        print(f"  {label + ' (modes=' + str(modes) + ')':<16}{r['sec']:>12.2f} s"
-              f"{n / r['sec']:>12.1f}{r['two']:>10.2f} s{n / r['two']:>12.1f}"
-              f"{r['peak'] / 2**20:>10.0f}")
-    print(f"  ratio all / new: 1 process {ref['sec'] / new['sec']:.2f}, 2 workers "
-          f"{ref['two'] / new['two']:.2f}; 2 workers / 1 process (new): "
-          f"{new['sec'] / new['two']:.2f}")
-    print("  2 workers with the profiles made in the workers (as a campaign's are; the columns "
-          "above include sending them),")
-    print("  from the first start of simulate to the last end: "
-          + "; ".join(f"{label} {rows[label]['local']:.2f} s, {n / rows[label]['local']:.1f} "
-                      "passages/s" for label, _ in PATHS)
-          + f"; ratio all / new {ref['local'] / new['local']:.2f}")
+        print(f"  {label + ' (modes=' + str(modes) + ')':<16}{r['sec']:>10.2f} s"
+              f"{n / r['sec']:>12.1f}{r['two']:>8.2f} s{n / r['two']:>12.1f}"
+              f"{r['local']:>8.2f} s{n / r['local']:>12.1f}{r['peak'] / 2**20:>10.0f}")
+    print(f"  ratio all / new: 1 process {ref['sec'] / new['sec']:.2f}, 2 workers sent "
+          f"{ref['two'] / new['two']:.2f}, made {ref['local'] / new['local']:.2f}; 2 workers "
+          f"made / 1 process (new): {new['sec'] / new['local']:.2f}")
     print(f"  largest change of any peak quantity, new against all: {100 * change.max():.3f} % "
           f"({change.idxmax()}); contact force {100 * change['contact_force_min_N']:.3f} %, "
           f"unloading {100 * change['unloading_ratio_max']:.3f} %")

@@ -2,9 +2,9 @@
 
 Tolerances: the issue's 0.5 % on every peak quantity between the default path (modes up to
 200 Hz with the residual mode) and the full modal solution at the same dt; 1e-9 relative
-between a batch and one-at-a-time solves (the compiled step does the same arithmetic for every
-profile; what is left is the order of sums in the matrix products that turn modal coordinates
-into outputs).
+between a batch and one-at-a-time solves of a full recording (the compiled step does the same
+arithmetic for every profile; what is left is the order of sums in the matrix products that turn
+modal coordinates into outputs); none for a point recording, whose outputs the step computes.
 """
 
 import numpy as np
@@ -72,6 +72,30 @@ def test_a_batch_equals_one_at_a_time_solves(n):
         for got, want in ((hist[..., j], h1), (force[..., j], f1)):
             scale = np.abs(want).max()
             np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9 * scale)
+
+
+@pytest.mark.parametrize("n", [16, 48])
+def test_a_point_recording_is_bit_identical_whatever_the_batch(n):
+    # the channels are computed lane by lane inside the step: a profile's histories, extremes
+    # and vehicle peaks are the same to the last bit in a batch of 3 (a tile of 8 lanes), of
+    # 16 (two tiles of 8) and of 48 (one tile of 64)
+    bridge = vm.bridges.song_choi_3span()
+    passage = vm.Passage(vm.trains.ktx(15), 300.0)
+    lo, hi = solver.profile_range(bridge, passage, duration=0.6)
+    prof = track.generate(psd.SNCF(), (lo - 1, hi + 1), n=n, seed=5)
+    kw = dict(duration=0.6, approach_length=20.0)
+
+    def recorded(p):
+        store = extract.channels_needed(bridge, POINTS)
+        res = vm.simulate(bridge, passage, profiles=[p], record=store, **kw)
+        veh = res._vehicle
+        return [store.hist, store.high, store.low, veh["min_force_on_bridge"],
+                veh["max_unloading_on_bridge"], veh["peak_body_acceleration"]]
+
+    small, big = recorded(prof[:3]), recorded(prof)
+    assert small[0].shape[1] > 0 and small[1].shape[0] > 0
+    for a, b in zip(small, big, strict=True):
+        np.testing.assert_array_equal(a, b[..., :3])
 
 
 def test_point_recording_and_full_recording_agree_with_the_residual_mode():
