@@ -382,8 +382,8 @@ def simulate(bridge, passages, model="3d", dt=1e-3, duration=None, profiles=None
     n_t·B·(2·n_m + 2·n_v + n_a) words (n_m modes kept, n_v vehicle DOFs, n_a coupled axles) —
     KTX(18) over the built-in bridge at 300 km/h with 100 m approach, dt = 1 ms: 7161 steps,
     30 modes, 69 DOFs, 46 axles, 15 MB per profile. With ``record_points`` or ``record`` it is
-    n_t·B·(channels kept as histories) words plus about 128·B·(4·n_m + 2·n_v + 2·n_a) words of
-    working buffers, whatever the number of steps (see README, "Memory").
+    n_t·B·(channels kept as histories + 2) words plus about 128·B·(n_a + 3) words of working
+    buffers, whatever the number of steps and modes (see README, "Memory").
     """
     if not isinstance(bridge, Bridge):
         raise ValueError(f"bridge must be a Bridge, got {type(bridge).__name__}")
