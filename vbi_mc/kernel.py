@@ -897,8 +897,10 @@ def extremes(y, rows, high, low):
 @_jit
 def point_rows(y, first, coef, ys0, force, s, p, k, c, consts, start, on_acc, k0, hist, hist_at,
                high, low, peak_at, tmp):
-    """One chunk of channel values (`recording.PointRecorder`) finished in one pass: the residual
-    mode added (as `residual_mode`, when ``coef`` has rows) and each row put where it belongs.
+    """Channel values of some steps finished in one pass: the residual mode added (as
+    `residual_mode`, when ``coef`` has rows) and each row put where it belongs. The point
+    recording uses it for a run's first step, the state at rest; `_channels` does the others
+    in the step.
 
     ``y`` (steps, n, B): the chunk's channel values from the kept modes, displacement-type or,
     with ``on_acc``, acceleration rows, rows ``first``.. of the residual's. The residual's static
