@@ -22,7 +22,9 @@ venv: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/ruff check vbi_mc tests
 
+# the compiled step's variants are compiled side by side first (minutes on a fresh checkout)
 test: lint
+	$(BIN)/python -m vbi_mc.warmup
 	$(BIN)/python -m pytest -q
 
 campaign: $(STAMP)
