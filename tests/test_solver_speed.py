@@ -58,14 +58,20 @@ def _histories(res):
         res.contact_force
 
 
-@pytest.mark.parametrize("n", [3, 48])
-def test_a_batch_equals_one_at_a_time_solves(n):
-    # 3 profiles run in one tile of 8 lanes, 48 in one tile of 64; the single solves in 8
+def _short_ktx_batch(n, seed):
+    """KTX(15) at 300 km/h over the built-in bridge for 0.6 s after a 20 m approach, with n
+    SNCF-type profiles: (bridge, passage, profiles, simulate keywords)."""
     bridge = vm.bridges.song_choi_3span()
     passage = vm.Passage(vm.trains.ktx(15), 300.0)
     lo, hi = solver.profile_range(bridge, passage, duration=0.6)
-    prof = track.generate(psd.SNCF(), (lo - 1, hi + 1), n=n, seed=11)
-    kw = dict(duration=0.6, approach_length=20.0)
+    prof = track.generate(psd.SNCF(), (lo - 1, hi + 1), n=n, seed=seed)
+    return bridge, passage, prof, dict(duration=0.6, approach_length=20.0)
+
+
+@pytest.mark.parametrize("n", [3, 48])
+def test_a_batch_equals_one_at_a_time_solves(n):
+    # 3 profiles run in one tile of 8 lanes, 48 in one tile of 64; the single solves in 8
+    bridge, passage, prof, kw = _short_ktx_batch(n, seed=11)
     hist, force = _histories(vm.simulate(bridge, passage, profiles=[prof], **kw))
     for j in sorted({0, n // 2, n - 1}):
         h1, f1 = _histories(vm.simulate(bridge, passage, profiles=[prof[j]], **kw))
@@ -79,11 +85,7 @@ def test_a_point_recording_is_bit_identical_whatever_the_batch(n):
     # the channels are computed lane by lane inside the step: a profile's histories, extremes
     # and vehicle peaks are the same to the last bit in a batch of 3 (a tile of 8 lanes), of
     # 16 (two tiles of 8) and of 48 (one tile of 64)
-    bridge = vm.bridges.song_choi_3span()
-    passage = vm.Passage(vm.trains.ktx(15), 300.0)
-    lo, hi = solver.profile_range(bridge, passage, duration=0.6)
-    prof = track.generate(psd.SNCF(), (lo - 1, hi + 1), n=n, seed=5)
-    kw = dict(duration=0.6, approach_length=20.0)
+    bridge, passage, prof, kw = _short_ktx_batch(n, seed=5)
 
     def recorded(p):
         store = extract.channels_needed(bridge, POINTS)

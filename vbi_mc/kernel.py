@@ -82,6 +82,16 @@ def tile_width(batch):
     return 64 if pad[64] < 1.8 * pad[8] else 8
 
 
+def tile_major(a, width):
+    """(rows, B) → tile-major (B / W, rows, W), the layout of the kernel's state."""
+    return a.reshape(a.shape[0], a.shape[1] // width, width).transpose(1, 0, 2)
+
+
+def by_tile(a, width):
+    """A view (..., B / W, W) of a C-contiguous (..., B) array, as the kernel indexes it."""
+    return a.reshape(a.shape[:-1] + (a.shape[-1] // width, width))
+
+
 @_lane
 def _get8(a, i, o):
     return (a[i, o], a[i, o + 1], a[i, o + 2], a[i, o + 3], a[i, o + 4], a[i, o + 5],
@@ -699,16 +709,12 @@ def _channels(rows_t, residual, targets, buffers, s, p, i, tile, n, eta, pb, for
             _put(ys, q, 0, _fill(ys0[i, q], like))
         _gemm(ys, coef_t, i, n, n_rho, force, like)
         inv = 1.0 / (a0 + 0.5 * k1 * c + k)
-        for q in range(n_disp):
+        for q in range(n_rho):
+            # a displacement row gets the oscillator's u, an acceleration row a0·u − p
+            wu, wp = (1.0, 0.0) if q < n_disp else (a0, 1.0)
             sq, pq = _get(s, q, like, 0), _get(p, q, like, 0)
             u = _scale(inv, _axpy(_axpy(pq, c, sq), k, _get(ys, q, like, 0)))
-            _put(y, q, 0, _axpy(_get(y, q, like, 0), 1.0, u))
-            _put(p, q, 0, _sub(_lin2(k2, u, k3, sq), pq))
-            _put(s, q, 0, _lin2(k1, u, 1.0, sq))
-        for q in range(n_disp, n_rho):
-            sq, pq = _get(s, q, like, 0), _get(p, q, like, 0)
-            u = _scale(inv, _axpy(_axpy(pq, c, sq), k, _get(ys, q, like, 0)))
-            _put(y, q, 0, _axpy(_get(y, q, like, 0), 1.0, _lin2(a0, u, 1.0, pq)))
+            _put(y, q, 0, _axpy(_get(y, q, like, 0), 1.0, _lin2(wu, u, wp, pq)))
             _put(p, q, 0, _sub(_lin2(k2, u, k3, sq), pq))
             _put(s, q, 0, _lin2(k1, u, 1.0, sq))
     for r in range(n_disp + n_acc):

@@ -72,13 +72,12 @@ class FullRecorder:
         return np.eye(2 * integ.veh.n)      # z and z̈
 
     def channels(self, ch, out):
-        if ch.k0 == 0:
-            self.empty = _no_channels(self.integ)
         return self.empty
 
     def begin(self, integ):
         nt, nb, nv, B = integ.t.size, integ.nb, integ.veh.n, integ.batch
         self.integ = integ
+        self.empty = _no_channels(integ)
         self.disp = np.zeros((nt, nb, B))
         self.acc = np.zeros((nt, nb, B))
         self.zeta = np.zeros((nt, nv, B))
@@ -200,15 +199,11 @@ class PointRecorder:
         self.dest = [self.store.destinations(targets, on_acc) for on_acc in (False, True)]
         store = self.store
         store.allocate(nt, padded)                 # padded lanes are cut off in `finish`
-
-        def by_tile(a):
-            return a.reshape(a.shape[:-1] + (tiles, w))
-
         self.fixed = dict(
             disp_t=np.ascontiguousarray(self.rows_disp.T[None]),
             acc_t=np.ascontiguousarray(self.rows_acc.T[None]), k=k, c=c,
-            hist=by_tile(store.hist), high=by_tile(store.high[None]),
-            low=by_tile(store.low[None]),
+            hist=kernel.by_tile(store.hist, w), high=kernel.by_tile(store.high[None], w),
+            low=kernel.by_tile(store.low[None], w),
             hist_at=np.concatenate([d[0] for d in self.dest]),
             peak_at=np.concatenate([d[1] for d in self.dest]),
             s=np.zeros((tiles, n_rho, w)), p=np.zeros((tiles, n_rho, w)),
@@ -235,7 +230,7 @@ class PointRecorder:
         """Step 0 (the state at rest) as the kernel records the others, with the residual mode
         started at rest (`kernel.point_rows`)."""
         store, fixed = self.store, self.fixed
-        padded = out.eta.shape[2]
+        padded = self.integ.padded
         coef = np.ascontiguousarray(coef_t[:1].transpose(0, 2, 1))
         force = np.ascontiguousarray(out.force[:1, :coef.shape[2]])
         n_rho = fixed["s"].shape[1]
@@ -248,9 +243,8 @@ class PointRecorder:
             kernel.point_rows(y, first, coef, ys0[:1], force, s, p, k, c, self.integ.consts,
                               True, on_acc, 0, store.hist, hist_at, store.high, store.low,
                               peak_at, np.zeros(padded))
-        tiles, _, w = fixed["s"].shape
         for name, a in (("s", s), ("p", p)):
-            fixed[name][:] = a.reshape(n_rho, tiles, w).transpose(1, 0, 2)
+            fixed[name][:] = kernel.tile_major(a, self.integ.width)
 
     def chunk(self, ch, out):
         if self.vehicle is not None:

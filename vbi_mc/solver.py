@@ -720,10 +720,10 @@ class _Integrator:
                 self._initial(ch, veh, st, out, profiles, full)
             channels = recorder.channels(ch, out)
             with kernel.compiled():
-                kernel.run_chunk(ws, veh, st, Output(*(_by_tile(a, width) for a in out)),
+                kernel.run_chunk(ws, veh, st, Output(*(kernel.by_tile(a, width) for a in out)),
                                  1 if ch.k0 == 0 else 0,
-                                 tuple(_by_tile(a, width) for a in profiles), self.consts, full,
-                                 channels, like)
+                                 tuple(kernel.by_tile(a, width) for a in profiles),
+                                 self.consts, full, channels, like)
             nc = ch.nc
             recorder.chunk(ch, Output(*(a[:nc, :, :batch] for a in out)))
         return recorder.finish()
@@ -742,8 +742,8 @@ class _Integrator:
         z_acc = np.zeros((vb.n, q0.shape[1]))
         if vb.n:
             z_acc = _columnwise(vb.mass, vb.contact.T @ q0)
-        st.pb[:] = _tiles(eta_acc, st.pb.shape[2])
-        st.pv[:] = _tiles(z_acc, st.pv.shape[2])
+        st.pb[:] = kernel.tile_major(eta_acc, st.pb.shape[2])
+        st.pv[:] = kernel.tile_major(z_acc, st.pv.shape[2])
         out.eta[0] = 0.0
         out.acc[0] = eta_acc
         if full:
@@ -768,16 +768,6 @@ def _columnwise(a, b):
     depends on how many columns there are."""
     lu = scipy.linalg.lu_factor(a)
     return np.stack([scipy.linalg.lu_solve(lu, b[:, j]) for j in range(b.shape[1])], axis=1)
-
-
-def _tiles(a, width):
-    """(rows, B) → tile-major (B / W, rows, W)."""
-    return a.reshape(a.shape[0], a.shape[1] // width, width).transpose(1, 0, 2)
-
-
-def _by_tile(a, width):
-    """A view (..., B / W, W) of a C-contiguous (..., B) array, as the kernel indexes it."""
-    return a.reshape(a.shape[:-1] + (a.shape[-1] // width, width))
 
 
 def _rail_at_first_step(data, slot, profiles):
