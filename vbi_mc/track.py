@@ -130,10 +130,11 @@ class TrackProfile:
         return self.x0, self.x0 + self.dx * (self.n_points - 1)
 
     def __getitem__(self, index):
-        """A sub-batch (slice or index array), sharing the grid."""
+        """A sub-batch (slice or index array), sharing the grid; its samples are a C-contiguous
+        copy, the layout the solver reads (a strided view would be copied in every solve)."""
         if isinstance(index, (int, np.integer)):
             index = [int(index)]
-        sub = TrackProfile(self.x0, self.dx, self.samples[:, :, index])
+        sub = TrackProfile(self.x0, self.dx, np.ascontiguousarray(self.samples[:, :, index]))
         if self.spectrum is not None:
             sub.spectrum = self.spectrum
             if self.coefficients is not None:
