@@ -54,7 +54,7 @@ import numpy as np
 import scipy.linalg
 import scipy.sparse
 
-from . import kernel
+from . import coupling, kernel
 from .bridge import Bridge
 from .modal import ModalBasis, axle_rows
 from .recording import FullRecorder, PointRecorder
@@ -595,10 +595,9 @@ class _Chunk:
         self.elem_act = self.elem[steps, glob]
         self.rows0_act = self.rows0[steps, glob] * mask[..., None]
         rows_a = rows[:, steps, glob] * mask[None, :, :, None]
-        # rows of N, N′, N″ in modal coordinates, per axle: (nc, r, 3, nb)
-        n3 = np.matmul(rows_a.transpose(1, 2, 0, 3), integ.phi_el[self.elem_act])
-        self.n0 = n3[:, :, 0]
-        mats = _coupling_matrices(integ, n3, order, mask, self.ff * integ.dinv)
+        mats = _coupling_matrices(integ, rows_a, self.elem_act, order, mask,
+                                  self.ff * integ.dinv)
+        self.n0 = mats.pop("n3")[:, :, 0]      # N in modal coordinates (nc, r, nb)
         if integ.irr is not None:
             irr = integ.irr.chunk(x[:, coupled])
         else:
@@ -626,45 +625,19 @@ class _Chunk:
         return nodal @ integ.phi
 
 
-def _coupling_matrices(integ, n3, order, mask, ffd):
-    """The per-step matrices of the Woodbury solve (see `kernel` and the derivation below).
-
-    With the wheel-rail forces F of the r axles on the bridge as unknowns, the vehicles'
-    response ẑ + K̂⁻¹S_onᵀδ and the bridge's η = D⁻¹(p + c_m s) + D⁻¹NᵀF give
-    F = f_v − W̃η + B_s s + B_p p, so (I + W̃D⁻¹Nᵀ)F = f_v + A_s s + A_p p with
-    W̃ = μ·m + (I − k̂G)H, B_s = (I − k̂G)c·N + 2vμ·N′, B_p = μ·N, m = a0·N + 2a1·v·N′ + v²·N″,
-    H = k̂·N + v·c·N′ (the bridge's part of k·w + c·ẇ) and G = S_on K̂⁻¹ S_onᵀ; then
-    δ = H·η − c·N·s.
-    """
+def _coupling_matrices(integ, rows_a, elem_act, order, mask, ffd):
+    """The per-step matrices of the Woodbury solve (`vbi_mc.coupling`, which derives them) and
+    the rows N, N′, N″ of the active axles in modal coordinates (``n3``)."""
     nm, veh = integ.nm, integ.veh
-    a0, a1 = nm["a0"], nm["a1"]
-    n0, n1, n2 = n3[:, :, 0], n3[:, :, 1], n3[:, :, 2]
-    k, c, mu = (a[order] * mask for a in (veh.k, veh.c, veh.mu))
-    v = integ.axles.vx[integ.coupled][order]
-    kh = k + a1 * c
-    r = order.shape[1]
-    eye = np.eye(r)[None]
-    g = veh.g_all[order[:, :, None], order[:, None, :]] * (mask[:, :, None] & mask[:, None, :])
-    ikg = eye - kh[:, :, None] * g
-    h = kh[..., None] * n0 + (v * c)[..., None] * n1
-    m = a0 * n0 + (2 * a1 * v)[..., None] * n1 + (v * v)[..., None] * n2
-    wt = mu[..., None] * m + ikg @ h
-    bs = ikg @ (c[..., None] * n0) + (2 * v * mu)[..., None] * n1
-    bp = mu[..., None] * n0
-    dinv = integ.dinv
-    cmd = integ.c_modal * dinv
-    yt = n0 * dinv
-    m_inv = np.linalg.inv(eye + wt @ yt.transpose(0, 2, 1))
-
-    def t_(a):   # the kernel reads the matrices transposed: (nc, columns, rows)
-        return np.ascontiguousarray(a.transpose(0, 2, 1))
-
-    return dict(m_inv_t=t_(m_inv), as_t=t_(m_inv @ (bs - wt * cmd)),
-                ap_t=t_(m_inv @ (bp - wt * dinv)), es_t=t_(h * cmd - c[..., None] * n0),
-                ep_t=t_(h * dinv), hy_t=t_(h @ yt.transpose(0, 2, 1)),
-                yt=np.ascontiguousarray(yt),
-                f_const=np.ascontiguousarray(-(m_inv @ (wt @ ffd[..., None]))[..., 0]),
-                d_const=np.ascontiguousarray((h @ ffd[..., None])[..., 0]))
+    v = integ.axles.vx[integ.coupled]
+    names = ("n3", "m_inv_t", "as_t", "ap_t", "es_t", "ep_t", "hy_t", "yt", "f_const",
+             "d_const")
+    mats = coupling.coupling_matrices(
+        np.ascontiguousarray(rows_a), np.ascontiguousarray(elem_act, dtype=np.intp),
+        integ.phi_el, np.ascontiguousarray(order, dtype=np.intp), np.ascontiguousarray(mask),
+        veh.k, veh.c, veh.mu, v, veh.g_all, nm["a0"], nm["a1"], integ.dinv, integ.c_modal,
+        np.ascontiguousarray(ffd))
+    return dict(zip(names, mats, strict=True))
 
 
 class _Integrator:
