@@ -50,6 +50,7 @@ import math
 from collections import namedtuple
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 import scipy.linalg
 import scipy.sparse
@@ -193,6 +194,7 @@ def profile_range(bridge, passage, dt=1e-3, duration=None, approach_length=None,
     return float(x.min()), float(x.max())
 
 
+@numba.njit(cache=True, nogil=True)
 def _smoothstep(u, scale):
     """0 → 1 ramp 10u³ − 15u⁴ + 6u⁵ on 0 <= u <= 1 and its first three x-derivatives.
 
@@ -200,20 +202,26 @@ def _smoothstep(u, scale):
     continuous r″ and the unsprung-mass force μ·v²·r″ has no step where the run-in starts.
     ``scale`` is du/dx.
     """
-    inside = (u > 0) & (u < 1)
-    w = np.clip(u, 0.0, 1.0)
+    if u <= 0.0:
+        return 0.0, 0.0, 0.0, 0.0
+    if u >= 1.0:
+        return 1.0, 0.0, 0.0, 0.0
+    w = u
     f = w**3 * (10 - 15 * w + 6 * w * w)
-    f1 = np.where(inside, 30 * w * w * (1 - w) ** 2, 0.0) * scale
-    f2 = np.where(inside, 60 * w * (1 - w) * (1 - 2 * w), 0.0) * scale**2
-    f3 = np.where(inside, 60 * (1 - 6 * w + 6 * w * w), 0.0) * scale**3
-    return [f, f1, f2, f3]
+    f1 = 30 * w * w * (1 - w) ** 2 * scale
+    f2 = 60 * w * (1 - w) * (1 - 2 * w) * scale**2
+    f3 = 60 * (1 - 6 * w + 6 * w * w) * scale**3
+    return f, f1, f2, f3
 
 
-def _leibniz(f, g):
-    """Derivatives 0..3 of a product from those of its factors."""
-    return [f[0] * g[0], f[1] * g[0] + f[0] * g[1],
-            f[2] * g[0] + 2 * f[1] * g[1] + f[0] * g[2],
-            f[3] * g[0] + 3 * f[2] * g[1] + 3 * f[1] * g[2] + f[0] * g[3]]
+@numba.njit(cache=True, nogil=True)
+def _smoothstep_values(u):
+    """The ramp's values (not its derivatives) at every u of a C-contiguous array."""
+    flat = u.ravel()
+    out = np.empty(flat.size)
+    for i in range(flat.size):
+        out[i] = _smoothstep(flat[i], 1.0)[0]
+    return out.reshape(u.shape)
 
 
 def per_track(profiles, n_tracks):
@@ -295,21 +303,42 @@ class _Irregularity:
         win = np.zeros((nc, n, 2))
         gam = np.zeros((nc, n, 3))
         for (x0, dx, n_points, cols), starts in zip(self.grids, self.starts, strict=True):
-            xs = x[:, cols]
-            u = (xs - x0) / dx
-            i = np.clip(np.floor(u).astype(np.intp), 0, n_points - 2)
-            f = u - i
-            f2, f3 = f * f, f * f * f
-            idx[:, cols] = i
-            hw[:, cols] = np.stack([2 * f3 - 3 * f2 + 1, (f3 - 2 * f2 + f) * dx, 3 * f2 - 2 * f3,
-                                    (f3 - f2) * dx], axis=-1)
-            w = [np.ones_like(xs), np.zeros_like(xs), np.zeros_like(xs), np.zeros_like(xs)]
-            for x_start, sign in starts:   # one run-in per train, where it starts
-                w = _leibniz(w, _smoothstep(sign * (xs - x_start) / self.ramp, sign / self.ramp))
-            k, cv, mv2 = self.k[cols], self.cv[cols], self.mu_v2[cols]
-            win[:, cols] = np.stack([k * w[0] + cv * w[1], cv * w[0]], axis=-1)
-            gam[:, cols] = np.stack([mv2 * w[2], 2 * mv2 * w[1], mv2 * w[0]], axis=-1)
+            _irregularity_weights(np.ascontiguousarray(x), cols.astype(np.intp), x0, dx,
+                                  n_points, np.array(starts, dtype=float).reshape(-1, 2),
+                                  self.ramp, self.k, self.cv, self.mu_v2, idx, hw, win, gam)
         return idx, hw, win, gam
+
+
+@numba.njit(cache=True, nogil=True)
+def _irregularity_weights(x, cols, x0, dx, n_points, starts, ramp, k, cv, mv2, idx, hw, win,
+                          gam):
+    """`_Irregularity.chunk` for the axles ``cols`` of one track, whose profile grid starts at
+    x0 with spacing dx; ``starts`` (trains, 2): where each train's leading axle starts and its
+    direction. Per step and axle: 5 flops of Hermite weights, a few dozen of window."""
+    for i in range(x.shape[0]):
+        for c in range(cols.size):
+            a = cols[c]
+            xs = x[i, a]
+            u = (xs - x0) / dx
+            j = min(max(int(np.floor(u)), 0), n_points - 2)
+            f = u - j
+            f2, f3 = f * f, f * f * f
+            idx[i, a] = j
+            hw[i, a, 0] = 2 * f3 - 3 * f2 + 1
+            hw[i, a, 1] = (f3 - 2 * f2 + f) * dx
+            hw[i, a, 2] = 3 * f2 - 2 * f3
+            hw[i, a, 3] = (f3 - f2) * dx
+            w0, w1, w2, w3 = 1.0, 0.0, 0.0, 0.0
+            for t in range(starts.shape[0]):   # one run-in per train, where it starts
+                sign = starts[t, 1]
+                g0, g1, g2, g3 = _smoothstep(sign * (xs - starts[t, 0]) / ramp, sign / ramp)
+                w0, w1, w2, w3 = (w0 * g0, w1 * g0 + w0 * g1, w2 * g0 + 2 * w1 * g1 + w0 * g2,
+                                  w3 * g0 + 3 * w2 * g1 + 3 * w1 * g2 + w0 * g3)
+            win[i, a, 0] = k[a] * w0 + cv[a] * w1
+            win[i, a, 1] = cv[a] * w0
+            gam[i, a, 0] = mv2[a] * w2
+            gam[i, a, 1] = 2 * mv2[a] * w1
+            gam[i, a, 2] = mv2[a] * w0
 
 
 # ----------------------------------------------------------------------------- public entry
@@ -565,6 +594,7 @@ State = namedtuple("State", "sb pb sv pv")
 Output = namedtuple("Output", "eta acc force vehicle")
 
 CHUNK = 128   # steps per chunk: fixed, so that no per-step matrix depends on the batch size
+BLOCK = 8     # chunks whose axle positions, rows and irregularity weights are computed at once
 
 
 class _Chunk:
@@ -574,13 +604,10 @@ class _Chunk:
     kernel only reads the first ``n_act`` of them at each step.
     """
 
-    def __init__(self, integ, k0, k1):
-        ax, bridge = integ.axles, integ.bridge
+    def __init__(self, integ, k0, k1, on, elem, rows, irr):
         nc = k1 - k0
         self.k0, self.k1, self.nc = k0, k1, nc
-        x = ax.positions(integ.t[k0:k1])
-        on = ax.on_bridge(x)
-        self.elem, rows = axle_rows(bridge, ax, x, on)
+        self.elem = elem
         self.rows0 = rows[0]
         self.forces_on = on[:, integ.forces]
         self.ff = self._force_projection(integ, on, rows)
@@ -598,11 +625,6 @@ class _Chunk:
         mats = _coupling_matrices(integ, rows_a, self.elem_act, order, mask,
                                   self.ff * integ.dinv)
         self.n0 = mats.pop("n3")[:, :, 0]      # N in modal coordinates (nc, r, nb)
-        if integ.irr is not None:
-            irr = integ.irr.chunk(x[:, coupled])
-        else:
-            irr = (np.zeros((nc, coupled.size), dtype=np.intp), np.zeros((nc, coupled.size, 4)),
-                   np.zeros((nc, coupled.size, 2)), np.zeros((nc, coupled.size, 3)))
         act = np.ascontiguousarray(order, dtype=np.intp)
         self.data = ChunkData(mask.sum(axis=1).astype(np.intp), act,
                               np.ascontiguousarray(onc), *irr, **mats,
@@ -663,9 +685,26 @@ class _Integrator:
         self.consts = (nm["a0"], 2 * nm["a1"], 2 * nm["a0"] + nm["a1"] * nm["a2"], nm["a2"])
 
     def chunks(self):
-        nt = self.t.size
-        for k0 in range(0, nt, CHUNK):
-            yield _Chunk(self, k0, min(nt, k0 + CHUNK))
+        """The chunks in order. Where the axles are, their rows and irregularity weights are
+        computed for BLOCK chunks at a time: per chunk, numpy's call overheads cost more than
+        the arithmetic."""
+        ax, nt, coupled = self.axles, self.t.size, self.coupled
+        for b0 in range(0, nt, BLOCK * CHUNK):
+            b1 = min(nt, b0 + BLOCK * CHUNK)
+            x = ax.positions(self.t[b0:b1])
+            on = ax.on_bridge(x)
+            elem, rows = axle_rows(self.bridge, ax, x, on)
+            if self.irr is not None:
+                irr = self.irr.chunk(x[:, coupled])
+            else:
+                n = (b1 - b0, coupled.size)
+                irr = (np.zeros(n, dtype=np.intp), np.zeros(n + (4,)), np.zeros(n + (2,)),
+                       np.zeros(n + (3,)))
+            for k0 in range(b0, b1, CHUNK):
+                k1 = min(b1, k0 + CHUNK)
+                sl = slice(k0 - b0, k1 - b0)
+                yield _Chunk(self, k0, k1, on[sl], elem[sl], rows[:, sl],
+                             tuple(a[sl] for a in irr))
 
     def run(self, recorder):
         """Integrate chunk by chunk; the recorder takes each chunk's outputs (B columns)."""

@@ -63,7 +63,7 @@ from .solver import (
     DEFAULT_APPROACH,
     DEFAULT_RUN_OUT,
     Passage,
-    _smoothstep,
+    _smoothstep_values,
     newmark_constants,
     per_track,
 )
@@ -127,7 +127,7 @@ class _Irregularity:
                                     np.clip(xs, lo, hi))
             w = np.ones_like(xs)
             for x_start, sign in starts:    # one run-in per train, where it starts
-                w = w * _smoothstep(sign * (xs - x_start) / self.ramp, 1.0)[0]
+                w = w * _smoothstep_values(np.ascontiguousarray(sign * (xs - x_start) / self.ramp))
             out[..., ids, :] = r * w[..., None]
         return out
 
