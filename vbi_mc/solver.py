@@ -594,7 +594,6 @@ State = namedtuple("State", "sb pb sv pv")
 Output = namedtuple("Output", "eta acc force vehicle")
 
 CHUNK = 128   # steps per chunk: fixed, so that no per-step matrix depends on the batch size
-BLOCK = 8     # chunks whose axle positions, rows and irregularity weights are computed at once
 
 
 class _Chunk:
@@ -685,26 +684,20 @@ class _Integrator:
         self.consts = (nm["a0"], 2 * nm["a1"], 2 * nm["a0"] + nm["a1"] * nm["a2"], nm["a2"])
 
     def chunks(self):
-        """The chunks in order. Where the axles are, their rows and irregularity weights are
-        computed for BLOCK chunks at a time: per chunk, numpy's call overheads cost more than
-        the arithmetic."""
+        """The chunks in order, with where the axles are, their rows and irregularity weights."""
         ax, nt, coupled = self.axles, self.t.size, self.coupled
-        for b0 in range(0, nt, BLOCK * CHUNK):
-            b1 = min(nt, b0 + BLOCK * CHUNK)
-            x = ax.positions(self.t[b0:b1])
+        for k0 in range(0, nt, CHUNK):
+            k1 = min(nt, k0 + CHUNK)
+            x = ax.positions(self.t[k0:k1])
             on = ax.on_bridge(x)
             elem, rows = axle_rows(self.bridge, ax, x, on)
             if self.irr is not None:
                 irr = self.irr.chunk(x[:, coupled])
             else:
-                n = (b1 - b0, coupled.size)
+                n = (k1 - k0, coupled.size)
                 irr = (np.zeros(n, dtype=np.intp), np.zeros(n + (4,)), np.zeros(n + (2,)),
                        np.zeros(n + (3,)))
-            for k0 in range(b0, b1, CHUNK):
-                k1 = min(b1, k0 + CHUNK)
-                sl = slice(k0 - b0, k1 - b0)
-                yield _Chunk(self, k0, k1, on[sl], elem[sl], rows[:, sl],
-                             tuple(a[sl] for a in irr))
+            yield _Chunk(self, k0, k1, on, elem, rows, irr)
 
     def run(self, recorder):
         """Integrate chunk by chunk; the recorder takes each chunk's outputs (B columns)."""
