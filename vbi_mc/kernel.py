@@ -3,7 +3,8 @@
 `run_chunk` advances a batch of track profiles through a chunk of Newmark steps (average
 acceleration, γ = 1/2, β = 1/4) of the equations in `vbi_mc.solver`'s module docstring. The
 per-step matrices that depend on where the axles are (but not on the profiles) come prepared
-from `vbi_mc.solver`; this module does the per-profile arithmetic, which is, at each step:
+from `vbi_mc.coupling` through `vbi_mc.solver`; this module does the per-profile arithmetic, at
+each step:
 
 1. the irregularity under every coupled axle, interpolated (cubic Hermite) from the track
    profiles and multiplied by the run-in window: q = k·r + c·v·r′, and μ·v²·r″ on the bridge;

@@ -36,7 +36,8 @@ then the wheel-rail forces of the axles on the bridge from a system of rank equa
 (the Woodbury identity: in modal coordinates the bridge's part is diagonal), then the bridge and
 the vehicles' correction. The irregularity is interpolated from the profiles inside the step.
 The matrices that depend only on where the axles are come per chunk of `CHUNK` steps from
-`_coupling_matrices`; no dense system of the whole coupled size is ever factorised, and the cost
+`vbi_mc.coupling` (compiled, as are the irregularity's interpolation weights); no dense system
+of the whole coupled size is ever factorised, and the cost
 per step is linear in the number of modes, of vehicle DOFs and of profiles.
 
 The bridge modes integrated are chosen by `vbi_mc.modal.ModalBasis` (by default those up to
