@@ -37,8 +37,8 @@ then the wheel-rail forces of the axles on the bridge from a system of rank equa
 the vehicles' correction. The irregularity is interpolated from the profiles inside the step.
 The matrices that depend only on where the axles are come per chunk of `CHUNK` steps from
 `vbi_mc.coupling` (compiled, as are the irregularity's interpolation weights); no dense system
-of the whole coupled size is ever factorised, and the cost
-per step is linear in the number of modes, of vehicle DOFs and of profiles.
+of the whole coupled size is ever factorised, and the cost per step is linear in the number of
+modes, of vehicle DOFs and of profiles.
 
 The bridge modes integrated are chosen by `vbi_mc.modal.ModalBasis` (by default those up to
 200 Hz); the modes left out enter every output through a residual mode, which the recorders of
