@@ -113,6 +113,30 @@ def test_point_recording_and_full_recording_agree_with_the_residual_mode():
                                    atol=1e-12 * np.abs(get(full)).max())
 
 
+def test_the_bridge_at_rest_before_the_first_axle_is_recorded_as_computed():
+    # the step skips the channels while no load has reached the bridge (`at_rest`); a train
+    # entering at 0.3 s gives 300 such steps (over two chunks), then the first loaded steps
+    bridge = vm.bridges.song_choi_3span()
+    passage = vm.Passage(vm.trains.hslm("A4"), 250.0, entry_time=0.3)
+    axles = solver._Axles(bridge, [passage], "moving_force")
+    t = solver._time_grid(bridge, [passage], 1e-3, 1.0, 0.0, 0.0)
+    integ = solver._Integrator(bridge, [passage], axles, t, "moving_force", None, 0.0,
+                               modal.ModalBasis(bridge))
+    assert integ.at_rest > 2 * solver.CHUNK
+    full = vm.simulate(bridge, passage, model="moving_force", duration=1.0)
+    part = vm.simulate(bridge, passage, model="moving_force", duration=1.0,
+                       record_points=["B"])
+    first = integ.at_rest
+    for get in (lambda r: r.stress("B"), lambda r: r.acceleration("B", 0),
+                lambda r: r.deflection("B")):
+        want, got = get(full), get(part)
+        assert np.all(got[:first] == 0.0) and np.all(np.abs(want[:first]) < 1e-300)
+        np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-12 * np.abs(want).max())
+        steps = slice(first + 1, first + 4)          # the first loads, at their own scale
+        assert np.all(want[steps] != 0.0)
+        np.testing.assert_allclose(got[steps], want[steps], rtol=1e-9)
+
+
 def test_mode_choice():
     bridge = vm.bridges.song_choi_3span()
     freq = bridge.frequencies()

@@ -806,7 +806,9 @@ def run_chunk(ws, veh, st, out, first, profiles, consts, full_forces, rec, like)
     rec : recording.Channels
         Without ``full_forces``: the channels kept (`_channels`); their values at each step go
         into the histories and running extremes of the `PointStore` (tile by tile) instead of
-        η and η̈ into ``out``.
+        η and η̈ into ``out``. In the chunk's first ``ws.chunk.at_rest`` steps no load has
+        reached the bridge yet: the channels are 0, as the store already holds them (its
+        histories start at 0, its extremes hold step 0), and are not computed.
     like : tuple
         A block of W lanes (`like`), giving the tile width to the compiler.
 
@@ -843,8 +845,9 @@ def run_chunk(ws, veh, st, out, first, profiles, consts, full_forces, rec, like)
             if full_forces:
                 _record(out, i, t, eta, pb, z, pv, a0, veh.out_rows, like)
             else:
-                _channels(rows_t, residual, targets, buffers, rec.s[t], rec.p[t], i, t, n, eta,
-                          pb, force, consts, like)
+                if i >= ch.at_rest:
+                    _channels(rows_t, residual, targets, buffers, rec.s[t], rec.p[t], i, t, n,
+                              eta, pb, force, consts, like)
                 _record_peaks(out.vehicle, i, t, n, act, veh.load, force, veh.out_rows, z, pv,
                               a0, like)
             _record_forces(out.force, i, t, n, act, on, force, full_forces, q, mr2, axle, z,

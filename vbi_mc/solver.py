@@ -589,7 +589,7 @@ VehicleData = namedtuple("VehicleData", "by_track track_start m_indptr m_indices
                          "c_indptr c_indices c_data low inv_diag s_idx s_val zt zt_span load kh "
                          "c out_rows")
 ChunkData = namedtuple("ChunkData", "n_act act on idx hw win gam m_inv_t as_t ap_t es_t ep_t "
-                       "hy_t yt f_const d_const ffd")
+                       "hy_t yt f_const d_const ffd at_rest")
 Work = namedtuple("Work", "chunk cm dinv q mr2 zhat f force delta eta")
 State = namedtuple("State", "sb pb sv pv")
 Output = namedtuple("Output", "eta acc force vehicle")
@@ -628,7 +628,8 @@ class _Chunk:
         act = np.ascontiguousarray(order, dtype=np.intp)
         self.data = ChunkData(mask.sum(axis=1).astype(np.intp), act,
                               np.ascontiguousarray(onc), *irr, **mats,
-                              ffd=np.ascontiguousarray(self.ff * integ.dinv))
+                              ffd=np.ascontiguousarray(self.ff * integ.dinv),
+                              at_rest=int(np.clip(integ.at_rest - k0, 0, nc)))
 
     def _force_projection(self, integ, on, rows):
         """Modal forces (nc, nb) of the axles that are moving forces (not coupled)."""
@@ -683,6 +684,10 @@ class _Integrator:
             self.irr = _Irregularity(profiles, bridge, axles, t, approach)
         self.batch = 1 if self.irr is None else self.irr.batch
         self.consts = (nm["a0"], 2 * nm["a1"], 2 * nm["a0"] + nm["a1"] * nm["a2"], nm["a2"])
+        # until the first axle reaches it the bridge is exactly at rest: every channel is 0,
+        # as recorded at step 0, and the step need not compute them (a long approach)
+        loaded = axles.on_bridge(axles.positions(t)).any(axis=1)
+        self.at_rest = int(np.argmax(loaded)) if loaded.any() else t.size
 
     def chunks(self):
         """The chunks in order, with where the axles are, their rows and irregularity weights."""
