@@ -254,7 +254,9 @@ def flops_per_profile_step(bridge, passage, n_out, n_modes, formulation):
     ``formulation``: "old" (the step before this issue: the vehicle in the basis where the
     Newmark matrix is the identity, dense 69 x 69 products, S̃ᵀq per chunk, all modes) or
     "new" (`vbi_mc.kernel`). Counts a multiply-add as 2; includes the output rows (n_out) and,
-    for the new step, the residual mode. r̄ is the mean number of axles on the bridge.
+    for the new step, the residual mode. r̄ is the mean number of axles on the bridge. The new
+    step computes the output rows only once a load has reached the bridge: their flops are
+    averaged over all steps.
     """
     mats = passage.train.vehicle.matrices
     nv, na = mats.n_dof, passage.train.n_axles
@@ -275,7 +277,19 @@ def flops_per_profile_step(bridge, passage, n_out, n_modes, formulation):
     record = 2 * nb + 2 * nv + 4 * mats.body_rows.shape[0] + 3 * r
     newmark = 6 * (nb + nv)
     outputs = 2 * n_out * nb + 2 * n_out * r + 10 * n_out
-    return irr + vehicle + coupling + record + newmark + outputs
+    return irr + vehicle + coupling + record + newmark + outputs * _loaded_share(bridge, passage)
+
+
+def _loaded_share(bridge, passage, dt=1e-3):
+    """Share of the steps from the first axle reaching the bridge on (`solver` skips the output
+    rows before)."""
+    from vbi_mc import solver
+
+    t = solver._time_grid(bridge, [passage], dt, None, solver.DEFAULT_APPROACH,
+                          solver.DEFAULT_RUN_OUT)
+    axles = solver._Axles(bridge, [passage], "3d")
+    loaded = axles.on_bridge(axles.positions(t)).any(axis=1)
+    return 1.0 - np.argmax(loaded) / t.size
 
 
 def _print_flops(args, rows):
@@ -292,7 +306,8 @@ def _print_flops(args, rows):
     profile_steps = prof.batch * steps
     rate = np.mean(STATE.get("dgemm") or [matmul_rate()])
     print(f"  flops per profile and step (counted from the shapes; r̄ = {r:.1f} axles on the "
-          f"bridge, {n_out} output rows):")
+          f"bridge, {n_out} output rows, from the first axle on in the new step: "
+          f"{_loaded_share(bridge, passage):.0%} of the steps):")
     print(f"    step before this issue (all {n_all} modes): {old / 1e3:6.1f} k")
     print(f"    new step, modes = all ({n_all}):          {new_all / 1e3:6.1f} k")
     print(f"    new step, default ({n_new} modes):          {new / 1e3:6.1f} k")
