@@ -97,8 +97,8 @@ def coupling_matrices(rows, elem, phi_el, order, mask, k, c, mu, v, g_all, a0, a
 
     Returns
     -------
-    n3 : (nc, r, 3, modes)
-        N, N′, N″ in modal coordinates.
+    n0 : (nc, r, modes)
+        N in modal coordinates.
     m_inv_t, as_t, ap_t, es_t, ep_t, hy_t, yt, f_const, d_const
         The kernel's matrices (`vbi_mc.solver.ChunkData`), the products stored transposed:
         M⁻ᵀ (nc, r, r), Ã_sᵀ = (M⁻¹(B_s − W̃c_mD⁻¹))ᵀ and Ã_pᵀ = (M⁻¹(B_p − W̃D⁻¹))ᵀ
@@ -108,7 +108,8 @@ def coupling_matrices(rows, elem, phi_el, order, mask, k, c, mu, v, g_all, a0, a
     """
     nc, r = order.shape
     nb = dinv.size
-    n3 = np.zeros((nc, r, 3, nb))
+    n0_all = np.zeros((nc, r, nb))
+    n3 = np.zeros((r, 3, nb))         # N, N′, N″ of the step
     m_inv_t = np.zeros((nc, r, r))
     as_t = np.zeros((nc, nb, r))
     ap_t = np.zeros((nc, nb, r))
@@ -139,24 +140,26 @@ def coupling_matrices(rows, elem, phi_el, order, mask, k, c, mu, v, g_all, a0, a
             muj[j] = mu[o] if on else 0.0
             vj[j] = v[o]
             e = elem[i, j]
+            n3[j] = 0.0
             for d in range(3):
-                nd = n3[i, j, d]
+                nd = n3[j, d]
                 for q in range(6):
                     w = rows[d, i, j, q]
                     if w != 0.0:
                         for m in range(nb):
                             nd[m] += w * phi_el[e, q, m]
+            n0_all[i, j] = n3[j, 0]
         for j in range(r):
             kh = kj[j] + a1 * cj[j]
             for l in range(r):
                 g = g_all[order[i, j], order[i, l]] if (mask[i, j] and mask[i, l]) else 0.0
                 ikg[j, l] = (1.0 if j == l else 0.0) - kh * g
-            n0, n1 = n3[i, j, 0], n3[i, j, 1]
+            n0, n1 = n3[j, 0], n3[j, 1]
             for m in range(nb):
                 h[j, m] = kh * n0[m] + vj[j] * cj[j] * n1[m]
                 yt[i, j, m] = n0[m] * dinv[m]
         for j in range(r):
-            n0, n1, n2 = n3[i, j, 0], n3[i, j, 1], n3[i, j, 2]
+            n0, n1, n2 = n3[j, 0], n3[j, 1], n3[j, 2]
             for m in range(nb):
                 wt[j, m] = muj[j] * (a0 * n0[m] + 2.0 * a1 * vj[j] * n1[m]
                                      + vj[j] * vj[j] * n2[m])
@@ -166,11 +169,11 @@ def coupling_matrices(rows, elem, phi_el, order, mask, k, c, mu, v, g_all, a0, a
                 if g != 0.0:
                     for m in range(nb):
                         wt[j, m] += g * h[l, m]
-                        bs[j, m] += gc * n3[i, l, 0, m]
+                        bs[j, m] += gc * n3[l, 0, m]
         for j in range(r):
             for m in range(nb):
                 xs[j, m] = bs[j, m] - wt[j, m] * cmd[m]
-                xp[j, m] = muj[j] * n3[i, j, 0, m] - wt[j, m] * dinv[m]
+                xp[j, m] = muj[j] * n3[j, 0, m] - wt[j, m] * dinv[m]
             sw, sd = 0.0, 0.0
             for m in range(nb):
                 sw += wt[j, m] * ffd[i, m]
@@ -185,7 +188,7 @@ def coupling_matrices(rows, elem, phi_el, order, mask, k, c, mu, v, g_all, a0, a
                 a[j, l] = s + (1.0 if j == l else 0.0)
                 hy_t[i, l, j] = sh
             for m in range(nb):
-                es_t[i, m, j] = h[j, m] * cmd[m] - cj[j] * n3[i, j, 0, m]
+                es_t[i, m, j] = h[j, m] * cmd[m] - cj[j] * n3[j, 0, m]
                 ep_t[i, m, j] = h[j, m] * dinv[m]
         if r:
             _invert(a, m_inv, lu, piv)
@@ -206,4 +209,4 @@ def coupling_matrices(rows, elem, phi_el, order, mask, k, c, mu, v, g_all, a0, a
             for m in range(nb):
                 as_t[i, m, j] = h[j, m]
                 ap_t[i, m, j] = wt[j, m]
-    return n3, m_inv_t, as_t, ap_t, es_t, ep_t, hy_t, yt, f_const, d_const
+    return n0_all, m_inv_t, as_t, ap_t, es_t, ep_t, hy_t, yt, f_const, d_const

@@ -207,11 +207,10 @@ def _smoothstep(u, scale):
         return 0.0, 0.0, 0.0, 0.0
     if u >= 1.0:
         return 1.0, 0.0, 0.0, 0.0
-    w = u
-    f = w**3 * (10 - 15 * w + 6 * w * w)
-    f1 = 30 * w * w * (1 - w) ** 2 * scale
-    f2 = 60 * w * (1 - w) * (1 - 2 * w) * scale**2
-    f3 = 60 * (1 - 6 * w + 6 * w * w) * scale**3
+    f = u**3 * (10 - 15 * u + 6 * u * u)
+    f1 = 30 * u * u * (1 - u) ** 2 * scale
+    f2 = 60 * u * (1 - u) * (1 - 2 * u) * scale**2
+    f3 = 60 * (1 - 6 * u + 6 * u * u) * scale**3
     return f, f1, f2, f3
 
 
@@ -279,9 +278,10 @@ class _Irregularity:
                               max(x_first[ids].max(), x_last[ids].max()))
             self.slot[cols] = len(self.arrays)
             self.arrays.append(np.ascontiguousarray(prof.samples, dtype=float))
-            self.grids.append((prof.x0, prof.dx, prof.n_points, cols))
+            self.grids.append((prof.x0, prof.dx, prof.n_points, cols.astype(np.intp)))
             lead = ids[axles.s[ids] == 0] if self.ramp > 0 else ids[:0]
-            self.starts.append([(x_first[a], np.sign(axles.vx[a])) for a in lead])
+            self.starts.append(np.array([(x_first[a], np.sign(axles.vx[a])) for a in lead],
+                                        dtype=float).reshape(-1, 2))
         if not self.arrays:
             self.arrays.append(np.zeros((4, 2, self.batch)))
         k, c, mu, v = (a[coupled] for a in (axles.k, axles.c, axles.mu, axles.vx))
@@ -304,8 +304,7 @@ class _Irregularity:
         win = np.zeros((nc, n, 2))
         gam = np.zeros((nc, n, 3))
         for (x0, dx, n_points, cols), starts in zip(self.grids, self.starts, strict=True):
-            _irregularity_weights(np.ascontiguousarray(x), cols.astype(np.intp), x0, dx,
-                                  n_points, np.array(starts, dtype=float).reshape(-1, 2),
+            _irregularity_weights(np.ascontiguousarray(x), cols, x0, dx, n_points, starts,
                                   self.ramp, self.k, self.cv, self.mu_v2, idx, hw, win, gam)
         return idx, hw, win, gam
 
@@ -622,13 +621,12 @@ class _Chunk:
         self.elem_act = self.elem[steps, glob]
         self.rows0_act = self.rows0[steps, glob] * mask[..., None]
         rows_a = rows[:, steps, glob] * mask[None, :, :, None]
-        mats = _coupling_matrices(integ, rows_a, self.elem_act, order, mask,
-                                  self.ff * integ.dinv)
-        self.n0 = mats.pop("n3")[:, :, 0]      # N in modal coordinates (nc, r, nb)
+        ffd = np.ascontiguousarray(self.ff * integ.dinv)
+        mats = _coupling_matrices(integ, rows_a, self.elem_act, order, mask, ffd)
+        self.n0 = mats.pop("n0")               # N in modal coordinates (nc, r, nb)
         act = np.ascontiguousarray(order, dtype=np.intp)
         self.data = ChunkData(mask.sum(axis=1).astype(np.intp), act,
-                              np.ascontiguousarray(onc), *irr, **mats,
-                              ffd=np.ascontiguousarray(self.ff * integ.dinv),
+                              np.ascontiguousarray(onc), *irr, **mats, ffd=ffd,
                               at_rest=int(np.clip(integ.at_rest - k0, 0, nc)))
 
     def _force_projection(self, integ, on, rows):
@@ -650,16 +648,16 @@ class _Chunk:
 
 def _coupling_matrices(integ, rows_a, elem_act, order, mask, ffd):
     """The per-step matrices of the Woodbury solve (`vbi_mc.coupling`, which derives them) and
-    the rows N, N′, N″ of the active axles in modal coordinates (``n3``)."""
+    the rows N of the active axles in modal coordinates (``n0``)."""
     nm, veh = integ.nm, integ.veh
     v = integ.axles.vx[integ.coupled]
-    names = ("n3", "m_inv_t", "as_t", "ap_t", "es_t", "ep_t", "hy_t", "yt", "f_const",
+    names = ("n0", "m_inv_t", "as_t", "ap_t", "es_t", "ep_t", "hy_t", "yt", "f_const",
              "d_const")
     mats = coupling.coupling_matrices(
         np.ascontiguousarray(rows_a), np.ascontiguousarray(elem_act, dtype=np.intp),
         integ.phi_el, np.ascontiguousarray(order, dtype=np.intp), np.ascontiguousarray(mask),
         veh.k, veh.c, veh.mu, v, veh.g_all, nm["a0"], nm["a1"], integ.dinv, integ.c_modal,
-        np.ascontiguousarray(ffd))
+        ffd)
     return dict(zip(names, mats, strict=True))
 
 
