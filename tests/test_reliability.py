@@ -298,3 +298,25 @@ def test_quantity_threshold_table():
     assert q.p_fitted.iloc[0] == pytest.approx(p_true, rel=0.3)
     with pytest.raises(ValueError, match="not a column"):
         reliability.quantity_table(runs, {"defl_Z_max_m": 1.0})
+
+
+def test_pooling_a_case_without_exceedance_warns_nothing():
+    """A case with k = 0 has cov = inf; pooling it beside another must not compute inf * 0."""
+    import warnings
+
+    rng = np.random.default_rng(4)
+    runs = two_speed_runs(rng, n=100)
+    runs.loc[runs.speed_kmh == 200.0, "limit_x_utilisation"] = 0.1      # none above 1
+    runs.loc[runs.index[-3:], "limit_x_utilisation"] = 1.5                # three at 300 km/h
+    table = reliability.case_table(runs, ["model", "speed_kmh", "dx_m"],
+                                   {"limit_x_utilisation": 1.0})
+    assert set(table.kind) == {"probability"}
+    assert np.isinf(table["cov"].to_numpy(dtype=float)).any()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        pooled = reliability.pool(table, {"speed_kmh": {200: 0.5, 300: 0.5}})
+    k300 = int(table.k[table.speed_kmh == 300.0].iloc[0])
+    assert pooled.p.iloc[0] == pytest.approx(0.5 * k300 / 100, rel=1e-12)
+    p300 = k300 / 100
+    assert pooled["cov"].iloc[0] == pytest.approx(
+        math.sqrt(0.25 * p300 * (1 - p300) / 100) / pooled.p.iloc[0], rel=1e-12)

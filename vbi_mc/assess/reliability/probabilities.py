@@ -262,9 +262,13 @@ def _pooled_row(rows, w, confidence, method, rng, draws):
     p = float(w @ point)
     random = kind != "deterministic"
     n = rows["n"].to_numpy(dtype=float).clip(min=1)
-    var = np.where(kind == "subset", (rows["cov"].to_numpy(dtype=float) * point) ** 2,
-                   point * (1 - point) / n)
-    var = np.where(random, var, 0.0)
+    # each kind's variance only where it applies: np.where evaluates both branches, and a
+    # probability row with p = 0 has cov = inf (inf * 0 warns and gives nan)
+    var = np.zeros(len(rows))
+    sub = kind == "subset"
+    var[sub] = (rows["cov"].to_numpy(dtype=float)[sub] * point[sub]) ** 2
+    binom = random & ~sub
+    var[binom] = point[binom] * (1 - point[binom]) / n[binom]
     if method == "jeffreys":
         total = _draws(rows, rng, draws) @ w
         alpha = 1 - confidence
