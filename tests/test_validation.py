@@ -91,6 +91,20 @@ CLASSES = {
     "a history of a sample that does not exist": (
         BASE.replace("histories = [[1, 2]]", "histories = [[1, 5]]"),
         r"\[outputs\] histories = \[1, 5\]: case 1 has samples 0..4"),
+    "a typo in a key": (
+        INLINE.replace("poisson_ratio", "poison_ratio"),
+        r"\[bridge\]: unknown key\(s\) \['poison_ratio'\] \(did you mean 'poisson_ratio'\?\)"),
+    "a typo in a table": (BASE.replace("[sampling]", "[sampeling]"),
+                          r"unknown table\(s\) \['sampeling'\] \(did you mean 'sampling'\?\)"),
+    "a damping ratio in percent": (
+        INLINE.replace("damping_ratio = 0.02", "damping_ratio = 1.6"),
+        r"\[bridge\] damping_ratio = 1.6: must be < 1: a damping ratio is a fraction of "
+        r"critical damping \(1.6 % is 0.016\)"),
+    "an uncertain damping ratio in percent": (
+        BASE.replace('damping_ratio = { dist = "uniform", loc = 0.03, scale = 0.04 }',
+                     "damping_ratio = [2.0, 5.0]"),
+        r"\[uncertain.bridge\] damping_ratio = \[2.0, 5.0\]: item 0 = 2.0 is outside 0 .. 0.99: "
+        r"a damping ratio is a fraction of critical damping \(2 % is 0.02\)"),
     "an unknown S-N curve": (
         BASE.replace('curve = "post-tensioning curved tendons in steel ducts"', 'curve = "x"'),
         r"\[\[fatigue.detail\]\] #1 curve = 'x': S-N curve 'x' is unknown"),
@@ -389,3 +403,26 @@ def test_a_stray_entry_in_a_huge_list_is_named_by_index_and_value(tmp_path):
     end = text.index("]", start) + 1
     message = refused(tmp_path, text[:start] + f"element_lengths_m = [{lengths}]" + text[end:])
     assert "at most 2000" in message and "item 5000 = 'x' is not a finite number" in message
+
+
+def test_a_track_off_the_deck_is_warned_when_the_run_starts(tmp_path, capsys):
+    """An eccentricity of 20 m (a unit slip, or measured from a kerb) runs, but not silently."""
+    camp, _ = load_text(tmp_path, INLINE)
+    assert not [n for n in camp.notes if "tracks_m" in n]
+    off = INLINE.replace("tracks_m = [2.0]", "tracks_m = [20.0, -2.0]")
+    camp, path = load_text(tmp_path, off)
+    warned = [n for n in camp.notes if "tracks_m" in n]
+    assert len(warned) == 1 and warned[0].startswith("WARNING: [bridge] tracks_m[0] = 20 m lies "
+                                                     "beyond the width of the widest section")
+    camp, _ = load_text(tmp_path, off.replace("tracks_m = [20.0, -2.0]",
+                                              "tracks_m = [2.0, -7.0]\ndeck_width_m = 12.0"),
+                          "c2.toml")
+    warned = [n for n in camp.notes if "tracks_m" in n]
+    assert warned == ["WARNING: [bridge] tracks_m[1] = -7 m lies beyond half the deck_width_m = "
+                      "12 m: a track's eccentricity is its signed distance in m from the girder "
+                      "axis"]
+    # the run prints it as a warning, not as a default
+    assert cli.main(["run", str(path), "--out", str(tmp_path / "r"), "--jobs", "1",
+                     "--quiet"]) == 0
+    err = capsys.readouterr().err
+    assert "  warning: [bridge] tracks_m[0] = 20 m lies beyond" in err

@@ -272,7 +272,9 @@ def cmd_run(args):
               + f", model(s) {', '.join(camp.models)}, dt {camp.dt:g} s, backend "
               f"{args.backend}", file=sys.stderr)
         for note in camp.notes:
-            print(f"  default: {note}", file=sys.stderr)
+            warning = note.removeprefix("WARNING: ")
+            print(f"  warning: {warning}" if warning != note else f"  default: {note}",
+                  file=sys.stderr)
         _print_resonances(camp, cases)
         campaign.run(camp, out=args.out, jobs=args.jobs, backend=args.backend,
                      scheduler=args.scheduler, workers=args.workers,

@@ -31,6 +31,29 @@ def span_lengths(table):
     return np.diff(x)
 
 
+def track_warnings(table, bridge):
+    """Warnings for the tracks of an inline bridge that lie off its deck (an eccentricity
+    typed in the wrong unit or measured from the wrong line): beyond half of ``deck_width_m``,
+    or without it beyond the width of the widest section, B = sqrt(12 (Ip - I)/A) of the solid
+    rectangle of the same A, I and Ip (a box's deck is wider still: the estimate is generous)."""
+    if table.builtin is not None:
+        return []
+    advice = ""
+    if table.deck_width_m is not None:
+        limit = table.deck_width_m / 2
+        what = f"half the deck_width_m = {table.deck_width_m:g} m"
+    else:
+        limit = max(math.sqrt(max(12 * (s.polar_inertia - s.inertia) / s.area, 0.0))
+                    for s in bridge.sections)
+        what = f"the width of the widest section, about {limit:.3g} m (sqrt(12 (Ip - I)/A))"
+        advice = "; give [bridge] deck_width_m to check against the deck itself"
+        if limit <= 0:
+            return []
+    return [f"WARNING: [bridge] tracks_m[{i}] = {e:g} m lies beyond {what}: a track's "
+            f"eccentricity is its signed distance in m from the girder axis{advice}"
+            for i, e in enumerate(table.tracks_m) if abs(e) > limit]
+
+
 def damping_ratio(table):
     """The damping ratio an inline bridge's table asks for (EN 1991-2 Table 6.6 by its span)."""
     if table.damping_ratio != "EN1991-2":

@@ -457,7 +457,7 @@ class Checker:
                        "fastening); declare 'ballasted' or 'direct_fastened' for one verdict")
         out += self._damping_notes(bridge)
         if s.bridge.builtin is None:
-            out += self._section_notes()
+            out += self._section_notes() + build.track_warnings(s.bridge, bridge)
         if s.en1991 is not None and "start_speed_kmh" not in self.data["en1991"]:
             out.append("[en1991] start_speed_kmh not given: 144 km/h (40 m/s)")
         if s.train is not None and s.train.kind == "ktx" and s.train.axle_load is None:

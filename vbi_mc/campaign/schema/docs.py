@@ -123,7 +123,7 @@ DOCS = {
         "poisson_ratio": ("-1 < ν < 0.5", "ν, giving G = E/(2(1 + ν))"),
         "density_kg_m3": ("> 0 (kg/m³)", "the structure's density"),
         "damping_ratio": ("0 <= ζ < 1, or 'EN1991-2' with bridge_type",
-                          "the damping ratio (fraction, not %)"),
+                          "the damping ratio, a fraction (2 % is 0.02)"),
         "bridge_type": ("'steel', 'composite', 'prestressed concrete', 'reinforced concrete', "
                         "'filler beam'", "with damping_ratio = 'EN1991-2': EN 1991-2 Table 6.6 "
                         "by the longest span"),
@@ -138,7 +138,10 @@ DOCS = {
         "non_structural_polar_mass_kg_m2_m": (">= 0 (kg·m²/m)",
                                               "its rotatory inertia (e.g. m·B²/12)"),
         "tracks_m": ("a list of eccentricities (m), at most 8",
-                     "each track's signed distance from the girder axis"),
+                     "each track's signed distance from the girder axis (a track beyond the "
+                     "deck is warned when the run starts)"),
+        "deck_width_m": ("> 0 (m), optional", "the deck's width, only to check that the tracks "
+                         "lie on it (without it: the widest section's width sqrt(12 (Ip - I)/A))"),
         "points_m": ("labels (letters, digits, _) → x (m)", "the output points"),
     },
     "bridge.sections": {

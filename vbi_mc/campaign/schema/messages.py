@@ -7,6 +7,7 @@ with the allowed ones.
 
 from __future__ import annotations
 
+import difflib
 import typing
 
 from pydantic import BaseModel, ValidationError
@@ -69,12 +70,27 @@ def _unknown_keys(errors, data):
             break
         model = model_of(fields[part].annotation)
     allowed = sorted(getattr(model, "model_fields", {})) if model else []
+    if not parent:
+        allowed = sorted(CampaignFile.model_fields)
+    # the suggestion goes before the allowed list, which a long table's message may cut
+    hint = _suggestion(names, allowed)
     names = [n[:30] for n in names]
     if not parent:
-        return f"unknown table(s) {names}; allowed {sorted(CampaignFile.model_fields)}"
+        return f"unknown table(s) {names}{hint}; allowed: {', '.join(allowed)}"
     where = _key(_path(parent, data), data, whole_table=True)
-    text = f"{where}: unknown key(s) {names}"
-    return text + (f"; allowed {allowed}" if allowed else "")
+    text = f"{where}: unknown key(s) {names}{hint}"
+    return text + (f"; allowed: {', '.join(allowed)}" if allowed else "")
+
+
+def _suggestion(names, allowed):
+    """' (did you mean 'x'?)' for the unknown names that look like an allowed one."""
+    pairs = [(n, difflib.get_close_matches(n, allowed, n=1, cutoff=0.6)) for n in names]
+    pairs = [(n, m[0]) for n, m in pairs if m]
+    if not pairs:
+        return ""
+    if len(names) == 1:
+        return f" (did you mean {pairs[0][1]!r}?)"
+    return " (did you mean " + ", ".join(f"{m!r} for {n[:30]!r}" for n, m in pairs) + "?)"
 
 
 def model_of(annotation):

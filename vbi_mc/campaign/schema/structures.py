@@ -13,6 +13,7 @@ from pydantic import AfterValidator, Field, Strict, create_model, model_validato
 
 from vbi_mc.campaign.schema.values import (
     LIMITS,
+    DampingRatio,
     Integer,
     NonNegative,
     Number,
@@ -55,7 +56,6 @@ def _mass_cases(v):
 
 BRIDGE_TYPES = ("steel", "composite", "prestressed concrete", "reinforced concrete",
                 "filler beam")
-DampingRatio = Annotated[float, Strict(), Field(ge=0.0, lt=1.0, allow_inf_nan=False)]
 
 
 class BridgeTable(Table):
@@ -81,6 +81,7 @@ class BridgeTable(Table):
                                         AfterValidator(_mass_cases)] = 0.0
     non_structural_polar_mass_kg_m2_m: NonNegative = 0.0
     tracks_m: Annotated[list[Number], Field(min_length=1, max_length=LIMITS["tracks"])] = [0.0]
+    deck_width_m: Positive | None = None
     points_m: Annotated[dict[Annotated[str, Field(pattern=r"^[A-Za-z0-9_]+$")], Number],
                         Field(max_length=LIMITS["points"])] | None = None
 

@@ -46,6 +46,7 @@ from vbi_mc.campaign.schema.values import (
     Text,
     excerpt,
     grid_or_distribution,
+    percent_hint,
 )
 from vbi_mc.solve import MODELS
 
@@ -103,9 +104,12 @@ UNCERTAIN = {
     "train.axle_load_factor": ("factor on the static axle loads", (1e-6, 1e6)),
 }
 
+# what a value out of range likely meant, added to its message
+HINTS = {"bridge.damping_ratio": percent_hint}
+
 
 def _uncertain_table(group):
-    fields = {k.split(".", 1)[1]: (grid_or_distribution(*rng) | None, None)
+    fields = {k.split(".", 1)[1]: (grid_or_distribution(*rng, hint=HINTS.get(k)) | None, None)
               for k, (_, rng) in UNCERTAIN.items() if k.startswith(group + ".")}
 
     return create_model(f"Uncertain_{group}", __base__=Table, **fields)

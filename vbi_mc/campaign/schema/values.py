@@ -82,7 +82,27 @@ class Table(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
-def number_list(v, where, low=-math.inf, high=math.inf, allow_none=False):
+def percent_hint(value):
+    """What a damping ratio written in percent means as the fraction the file wants."""
+    if 1 <= value <= 100:
+        return (f": a damping ratio is a fraction of critical damping ({value:g} % is "
+                f"{value / 100:g})")
+    return ""
+
+
+def _below_one(v):
+    if v >= 1:
+        raise ValueError(f"must be < 1{percent_hint(v)}")
+    return v
+
+
+DampingRatio = Annotated[float, Strict(), Field(ge=0.0, allow_inf_nan=False),
+                         AfterValidator(_below_one)]
+
+
+def number_list(v, where, low=-math.inf, high=math.inf, allow_none=False, hint=None):
+    """The finite numbers of ``v`` in ``low .. high``; ``hint(x)`` adds to an out-of-range
+    message."""
     out = []
     for i, x in enumerate(v):
         if allow_none and x == "none":
@@ -91,7 +111,8 @@ def number_list(v, where, low=-math.inf, high=math.inf, allow_none=False):
             raise ValueError(f"item {i} = {excerpt(x)} is not a finite number"
                              + (" or 'none'" if allow_none else ""))
         if not low <= x <= high:
-            raise ValueError(f"item {i} = {x!r} is outside {low:g} .. {high:g}")
+            raise ValueError(f"item {i} = {x!r} is outside {low:g} .. {high:g}"
+                             + (hint(x) if hint else ""))
         out.append(float(x))
     return out
 
@@ -107,11 +128,11 @@ def _distribution_params(spec):
             raise ValueError(f"parameter {k} = {excerpt(v)} must be a finite number")
 
 
-def grid_or_distribution(low, high, unit="", allow_none=False):
+def grid_or_distribution(low, high, unit="", allow_none=False, hint=None):
     """A design variable: a number, a list, ``{start, stop, step}`` or ``{dist = ..., ...}``.
 
     The value is checked (types, range, the size of a range) and kept as written, so that the
-    campaign's hash follows the file.
+    campaign's hash follows the file. ``hint(x)`` adds to the message of a value out of range.
     """
 
     def check(v):
@@ -119,12 +140,12 @@ def grid_or_distribution(low, high, unit="", allow_none=False):
             raise ValueError("must be a number, a list, {start, stop, step} or "
                              "{dist = ..., ...}")
         if isinstance(v, (int, float)):
-            number_list([v], "", low, high)
+            number_list([v], "", low, high, hint=hint)
             return v
         if isinstance(v, list):
             if not v:
                 raise ValueError("must list at least one value")
-            number_list(v, "", low, high, allow_none)   # a bad entry is named before the count
+            number_list(v, "", low, high, allow_none, hint)   # a bad entry before the count
             if len(v) > LIMITS["grid_values"]:
                 raise ValueError(f"{len(v)} values: at most {LIMITS['grid_values']}")
             if allow_none and all(x == "none" for x in v):
@@ -136,7 +157,8 @@ def grid_or_distribution(low, high, unit="", allow_none=False):
             lo, hi = dist.ppf([1e-9, 1 - 1e-9])   # practical range: draws beyond are never seen
             if lo < low or hi > high:
                 raise ValueError(f"the distribution must lie in {low:g} .. {high:g}{unit} (its "
-                                 f"1e-9 and 1-1e-9 quantiles are {lo:.4g} and {hi:.4g})")
+                                 f"1e-9 and 1-1e-9 quantiles are {lo:.4g} and {hi:.4g})"
+                                 + (hint(float(dist.ppf(0.5))) if hint else ""))
             return v
         if isinstance(v, dict) and set(v) == {"start", "stop", "step"}:
             start, stop, step = number_list([v["start"], v["stop"], v["step"]], "",
@@ -147,7 +169,7 @@ def grid_or_distribution(low, high, unit="", allow_none=False):
             if n > LIMITS["grid_values"]:
                 raise ValueError(f"the range has {n:.3g} values: at most "
                                  f"{LIMITS['grid_values']} (raise step)")
-            number_list([start, start + (n - 1) * step], "", low, high)
+            number_list([start, start + (n - 1) * step], "", low, high, hint=hint)
             return v
         raise ValueError("must be a number, a list, {start, stop, step} or {dist = ..., ...}")
 
