@@ -38,9 +38,12 @@ class Table:
 
 @dataclass
 class Section:
+    """A heading, its text and items; ``absent``: the text says why the campaign has none."""
+
     title: str
     text: str = ""
     items: list = field(default_factory=list)
+    absent: bool = False
 
 
 def pyplot():
@@ -72,6 +75,7 @@ MARGIN_MM = 12.0
 BODY_PT, CAPTION_PT, TABLE_PT, FOOT_PT = 10.0, 9.0, 8.5, 8.0
 H1_PT, H2_PT = 17.0, 13.0
 SHORT_CELL = 12           # cells of at most this many characters are not wrapped
+SHRINK = 0.7              # a figure may be printed this much smaller to stay on its page
 _PT_MM = 25.4 / 72.0
 _UNIT = re.compile(r"\(([^()]+)\)\s*$")
 
@@ -191,14 +195,15 @@ def html_table(t):
             f"<tbody>{''.join(body)}</tbody></table>")
 
 
-def _png(fig, dpi=FIGURE_DPI):
-    """Rasterise a figure once: opaque RGB PNG bytes at ``dpi``.
+def _png(fig, dpi=None):
+    """Rasterise a figure once: opaque RGB PNG bytes at ``dpi`` (default `FIGURE_DPI`).
 
     The alpha channel is dropped (white background) because a PDF stores it as a second image
     (a soft mask), doubling the embedded data for a plot that is opaque anyway.
     """
     from PIL import Image
 
+    dpi = FIGURE_DPI if dpi is None else dpi
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi, facecolor="white")
     buf.seek(0)
@@ -317,20 +322,31 @@ def _room(pdf):
     return pdf.page_break_trigger - pdf.get_y()
 
 
-def _figure_box(pdf, item):
-    """(width, height, caption height) in mm of a figure as it will be placed."""
+def _figure_box(pdf, item, room=None):
+    """(width, height, caption height) in mm of a figure as it will be placed: at its natural
+    size, or scaled down to fit a page (or ``room`` mm, when given)."""
     w_in, h_in = _figure_size_in(item)
     cap = _text_height(pdf, item.caption, CAPTION_PT) + 2.0
-    full = pdf.page_break_trigger - pdf.t_margin
+    full = pdf.page_break_trigger - pdf.t_margin if room is None else room
     scale = min(1.0, pdf.epw / (w_in * 25.4), (full - cap) / (h_in * 25.4))
     return w_in * 25.4 * scale, h_in * 25.4 * scale, cap
+
+
+def _fits_here(pdf, item):
+    """Whether a figure goes on this page, scaled to at least SHRINK of its page size, rather
+    than leaving the rest of the page empty."""
+    _, h, cap = _figure_box(pdf, item)
+    return _room(pdf) >= SHRINK * h + cap
 
 
 def _pdf_figure(pdf, item, png):
     """A figure at its natural size, or scaled down to fit the page, caption below."""
     w, h, cap = _figure_box(pdf, item)
     if _room(pdf) < h + cap:
-        pdf.add_page()
+        if _fits_here(pdf, item):
+            w, h, cap = _figure_box(pdf, item, _room(pdf))
+        else:
+            pdf.add_page()
     pdf.image(io.BytesIO(png), x=pdf.l_margin, y=pdf.get_y(), w=w, h=h, alt_text=item.name)
     pdf.set_y(pdf.get_y() + h + 1.0)
     _pdf_text(pdf, item.caption, CAPTION_PT, colour=68, after=4.0)
@@ -464,7 +480,11 @@ def render_pdf(path, title, secs, pngs=None, created=None):
     for s in secs:
         # a heading never ends a page: keep it with its text and the start of its first item
         first = s.items[0] if s.items else None
-        start = sum(_figure_box(pdf, first)[1:]) if isinstance(first, Figure) else 40.0
+        if isinstance(first, Figure):
+            _, h, cap = _figure_box(pdf, first)
+            start = SHRINK * h + cap
+        else:
+            start = 40.0 if first is not None else 0.0
         need = _text_height(pdf, s.title, H2_PT, bold=True) + start + 4.0
         if s.text:
             need += _text_height(pdf, s.text, BODY_PT)

@@ -23,6 +23,15 @@ from vbi_mc.output import results
 from vbi_mc.output.render import fmt
 
 POINT_COLOURS = {"A": "tab:blue", "B": "tab:orange", "C": "tab:green"}
+MASS = "bridge.non_structural_mass_kg_m"
+
+
+def mass_per_length(bridge):
+    """The bridge's mean mass per length (kg/m): its structure and the non-structural mass."""
+    lengths = np.asarray(bridge.element_lengths, dtype=float)
+    areas = np.array([s.area for s in bridge.sections], dtype=float)
+    structure = float(np.sum(bridge.density * areas * lengths) / lengths.sum())
+    return structure + float(bridge.non_structural_mass)
 
 
 class ReportData:
@@ -46,6 +55,37 @@ class ReportData:
         self.points = self.camp.points
         self.design = res.design_columns
         self.probabilities = res.probabilities()
+        self.value_names = self._value_names()
+
+    def _value_names(self):
+        """Design values in words, for the labels of cases: the mass bounds by what they are."""
+        names = {}
+        if MASS in self.cases:
+            masses = sorted(float(v) for v in self.cases[MASS].dropna().unique())
+            nominal = self.camp.en1991.nominal_mass_kg_m if self.camp.en1991 else None
+            for v in masses:
+                what = ("nominal mass" if nominal is not None and v == nominal else
+                        "lower mass bound" if v == masses[0] and len(masses) > 1 else
+                        "upper mass bound" if v == masses[-1] and len(masses) > 1 else "mass")
+                case = self.cases[self.cases[MASS] == v].iloc[0].to_dict()
+                total = mass_per_length(self.camp.bridge_of(case))
+                names[(MASS, v)] = (f"{what}, {total / 1e3:.4g} t/m (non-structural "
+                                    f"{v / 1e3:g} t/m)")
+        return names
+
+    def label(self, case, design=None):
+        """A design case in words (`case_label` with the campaign's names of values)."""
+        return case_label(case, self.design if design is None else design, self.value_names)
+
+    @cached_property
+    def bridge_cases(self):
+        """(label, a case, its bridge) per combination of the bridge design values."""
+        keys = bridge_keys(self)
+        out = []
+        frame = self.cases.drop_duplicates(keys) if keys else self.cases.iloc[:1]
+        for case in frame.to_dict("records"):
+            out.append((self.label(case, keys), case, self.camp.bridge_of(case)))
+        return out
 
     @property
     def random(self):
@@ -174,12 +214,19 @@ def passage_label(case):
     return f"{case['model']}, {case['speed_kmh']:g} km/h, {trains}"
 
 
-def case_label(case, design):
-    """A design case in words: "3d, HSLM-A4, 414.6 km/h, dx = 25 m, lower mass" …"""
+def case_label(case, design, names=None):
+    """A design case in words: "3d, HSLM-A4, 414.6 km/h, dx = 25 m, lower mass bound, …".
+
+    ``names``: (column, value) → words, for values that mean something (`ReportData`).
+    """
     parts = []
+    names = names or {}
     for c in design:
         v = case.get(c)
-        if c == "speed_kmh":
+        named = names.get((c, _key(v)))
+        if named is not None:
+            parts.append(named)
+        elif c == "speed_kmh":
             parts.append(f"{float(v):.4g} km/h")
         elif c == "dx_m":
             parts.append("one train" if v is None or not np.isfinite(float(v))
@@ -193,14 +240,21 @@ def case_label(case, design):
     return ", ".join(parts)
 
 
+def _key(v):
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        return v
+
+
 def bridge_keys(data):
     """The design columns that are bridge parameters (the mass bounds, a damping grid, ...)."""
     return [c for c in data.design if c not in ("model", "train", "speed_kmh", "dx_m")]
 
 
-def variants_of(frame, keys):
+def variants_of(frame, keys, names=None):
     """(label, rows) per combination of ``keys`` (one variant without keys)."""
     if not keys:
         return [("", frame)]
     return [(case_label(dict(zip(keys, k if isinstance(k, tuple) else (k,), strict=True)),
-                        keys), f) for k, f in frame.groupby(keys, sort=False)]
+                        keys, names), f) for k, f in frame.groupby(keys, sort=False)]

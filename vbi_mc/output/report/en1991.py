@@ -12,16 +12,18 @@ import pandas as pd
 import scipy.signal
 
 from vbi_mc.assess import columns as colname
+from vbi_mc.assess.codes import dynamic_analysis as dyn
 from vbi_mc.output.render import Figure, Table, pyplot
-from vbi_mc.output.report.data import bridge_keys, case_label, variants_of
+from vbi_mc.output.report.data import bridge_keys, variants_of
+from vbi_mc.output.report.style import legend_above, legend_right, line_style
 
 
 def en1991(data):
     """EN 1991-2 §6.4.6: response against speed per train, governing cases, dynamic factors."""
     if data.camp.en1991 is None:
         return []
-    items = [_resonance_table(data), _response_figure(data), _governing_table(data),
-             _deformation_table(data)]
+    items = [_resonance_table(data), _refinement_table(data), _response_figure(data),
+             _governing_table(data), _deformation_table(data)]
     ratio = _ratio_figure(data)
     if ratio is not None:
         items += ratio
@@ -44,7 +46,7 @@ def _resonance_table(data):
             d, speeds = data.resonance_speeds(train, bridge)
             row = {"train": label, "D, coach length (m)": d,
                    "d, bogie axle spacing (m)": train.info.get("bogie_axle_spacing_m"),
-                   "bridge case": case_label(case, bridge_keys(data)) or "–",
+                   "bridge case": data.label(case, bridge_keys(data)) or "–",
                    "n0 (Hz)": n0}
             for i, v in speeds:
                 row[f"n0·D/{i} (km/h)"] = v if lo <= v <= hi else None
@@ -58,12 +60,11 @@ def _resonance_table(data):
 def _response_figure(data):
     plt = pyplot()
     dynamic = data.runs[data.runs.model != "static"]
-    variants = variants_of(dynamic, bridge_keys(data))
+    variants = variants_of(dynamic, bridge_keys(data), data.value_names)
     quantities = [("deck_acceleration", "peak deck acceleration, filtered (m/s²)", 1.0),
                   ("deflection", "peak deflection (mm)", 1e3)]
     fig, axes = plt.subplots(2, len(variants), figsize=(5.6 * len(variants), 7.6),
                              squeeze=False)
-    colours = plt.cm.tab10(np.linspace(0, 1, 10))
     for j, (title, frame) in enumerate(variants):
         for i, (q, unit, scale) in enumerate(quantities):
             ax = axes[i, j]
@@ -72,7 +73,7 @@ def _response_figure(data):
             env = np.zeros(grid.size)
             for k, (train, f) in enumerate(frame.groupby("train", sort=False)):
                 curve = f.assign(y=f[cols].max(axis=1)).groupby("speed_kmh").y.max()
-                ax.plot(curve.index, curve * scale, lw=0.9, color=colours[k % 10], label=train)
+                ax.plot(curve.index, curve * scale, lw=0.9, label=train, **line_style(k))
                 # each train has its own speeds (resonances, refinement): compare on one grid
                 env = np.maximum(env, np.interp(grid, curve.index, curve.to_numpy()))
             ax.plot(grid, env * scale, color="k", lw=1.8, label="envelope")
@@ -86,8 +87,7 @@ def _response_figure(data):
             ax.set_ylabel(unit)
             ax.set_title(title or "response against speed", fontsize=9)
             ax.grid(alpha=0.3)
-        axes[0, j].legend(fontsize=6, ncol=2, loc="upper left")
-    fig.tight_layout()
+    legend_right(fig, axes.ravel(), title="train")
     lengths = np.diff(data.bridge.support_positions)
     return Figure("response_speed", "Peak deck acceleration (the EN 1990 filter: flat to "
                   f"max(30 Hz, 1.5 f1, f3), see the inputs) and deflection at the output points "
@@ -140,22 +140,29 @@ def _ratio_figure(data):
     ratios = data.dynamic_ratios(dynamic, static, keys)
     plt = pyplot()
     point = max(data.points, key=lambda p: static[colname.deflection(p)].max())
-    fig, axes = plt.subplots(1, 2, figsize=(10.4, 3.9))
-    colours = plt.cm.tab10(np.linspace(0, 1, 10))
-    for ax, q, title in ((axes[0], "deflection", "deflection"), (axes[1], "moment",
-                                                                "bending moment")):
-        for k, (train, f) in enumerate(ratios.groupby("train", sort=False)):
-            curve = f.groupby("speed_kmh")[f"{q}_{point}"].max()
-            ax.plot(curve.index, curve, lw=0.9, color=colours[k % 10], label=train)
-        ax.axhline(1.0, color="k", lw=0.8)
-        ax.set_xlabel("speed (km/h)")
-        ax.set_ylabel(f"max {title} dynamic / quasi-static at {point} (-)")
-        ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=6, ncol=2)
-    fig.tight_layout()
+    # one row of panels per bridge case: joining the mass cases in one line per train would
+    # zig-zag between them
+    variants = variants_of(ratios, bridge_keys(data), data.value_names)
+    fig, axes = plt.subplots(len(variants), 2, figsize=(10.4, 0.4 + 3.3 * len(variants)),
+                             squeeze=False)
+    for row, (title, frame) in zip(axes, variants, strict=True):
+        for ax, q, what in ((row[0], "deflection", "deflection"),
+                            (row[1], "moment", "bending stress")):
+            for k, (train, f) in enumerate(frame.groupby("train", sort=False)):
+                curve = f.groupby("speed_kmh")[f"{q}_{point}"].max()
+                ax.plot(curve.index, curve, lw=0.9, label=train, **line_style(k))
+            ax.axhline(1.0, color="k", lw=0.8)
+            ax.set_xlabel("speed (km/h)")
+            ax.set_ylabel("dynamic / quasi-static (-)")
+            ax.set_title(f"max {what} at {point}" + (f"; {title}" if title else ""),
+                         fontsize=8)
+            ax.grid(alpha=0.3)
+    legend_right(fig, axes.ravel(), title="train")
     items = [Figure("dynamic_ratio", f"The dynamic ratio max y_dyn / max y_stat at {point} "
-                    "per train and speed (y_stat of the same train by the quasi-static model); "
-                    "EN 1991-2 Eq. 6.14 calls φ′dyn = ratio − 1.", fig)]
+                    "per train and speed (y_stat of the same train by the quasi-static model), "
+                    "of the deflection and of the bottom-fibre bending stress (the bending "
+                    "moment's ratio), per bridge case; EN 1991-2 Eq. 6.14 calls φ′dyn = "
+                    "ratio − 1.", fig)]
     items.append(_lm71_comparison(data, ratios, static, point))
     return items
 
@@ -168,6 +175,9 @@ def _lm71_comparison(data, ratios, static, point):
         "train": "governing train", "speed_kmh": "speed (km/h)", "phi_dyn": "φ′dyn (-)",
         "phi_dd": "φ″ (-)", "real_train": "real train", "Phi": "Φ (-)", "alpha": "α (-)",
         "lm71": "Φ·α·LM71", "ratio": "ratio (-)"})
+    # the moment is compared through the bottom-fibre stress it causes: say so, in Pa
+    rows["effect"] = [e.replace("moment at", "bending: bottom-fibre stress at")
+                      for e in rows["effect"]]
     share = "φ″/2" if sw.maintenance == "careful" else "φ″"
     return Table("lm71", f"EN 1991-2 §6.4.6.5(3): the real-train envelope (1 + φ′dyn + {share})"
                  f"·y_stat against Φ·α·LM71 (Φ = {'Φ2' if sw.maintenance == 'careful' else 'Φ3'}"
@@ -201,7 +211,6 @@ def _governing_history(data):
         axes[1].semilogy(f[sel], spec[sel], lw=0.8, label=p)
     axes[0].set_xlabel("time (s)")
     axes[0].set_ylabel("deck acceleration at the centroid (m/s²)")
-    axes[0].legend(fontsize=7, ncol=2)
     axes[1].axvline(cut, color="k", ls=":", lw=1)
     axes[1].set_xlim(0, 2.5 * cut)
     axes[1].set_ylim(bottom=max(1e-12, axes[1].get_ylim()[0]))
@@ -209,8 +218,51 @@ def _governing_history(data):
     axes[1].set_ylabel("PSD ((m/s²)²/Hz)")
     for ax in axes:
         ax.grid(alpha=0.3)
+        legend_above(ax)
     fig.tight_layout()
     return [Figure("governing_acceleration", f"Deck acceleration of the governing case "
-                   f"({case_label(case, data.design)}): unfiltered and filtered flat to "
+                   f"({data.label(case)}): unfiltered and filtered flat to "
                    f"f_max = {cut:.1f} Hz (dotted in the spectrum), at the output points.",
                    fig)]
+
+
+def _refinement_table(data):
+    """The refinement of the speed grid: per round the speeds added, the finest step and the
+    peaks of the refined curves with their change, and why it stopped."""
+    ref = (data.meta.get("en1991") or {}).get("refine")
+    runs = data.runs[data.runs.model != "static"]
+    if "round" not in runs:
+        return None
+    if ref is None:
+        return Table("refinement", "The speed grid was not refined ([en1991] refine = false): "
+                     "the base step and the resonance speeds only.", pd.DataFrame(
+                         {"round": [0], "speeds": [runs.speed_kmh.nunique()]}))
+    keys = [c for c in ("model", "train", *bridge_keys(data)) if c in runs]
+    last = int(runs["round"].max())
+    rows, peaks = [], {}
+    for r in range(last + 1):
+        done = runs[runs["round"] <= r]
+        added = runs[runs["round"] == r].speed_kmh
+        steps = [np.diff(np.sort(g.speed_kmh.unique())).min()
+                 for _, g in done.groupby(keys) if g.speed_kmh.nunique() > 1]
+        row = {"round": r, "speeds added": int(added.nunique()),
+               "added from-to (km/h)": f"{added.min():g}-{added.max():g}" if len(added) else "–",
+               "finest step after it (km/h)": float(min(steps)) if steps else None}
+        for q in ref["quantities"]:
+            peak = max(float(dyn.curve(g, q, data.points).max()) for _, g in done.groupby(keys))
+            unit, scale = ("m/s²", 1.0) if q == "deck_acceleration" else ("mm", 1e3)
+            name = q.replace("_", " ")
+            row[f"largest peak {name} ({unit})"] = peak * scale
+            row[f"its change, {name} (-)"] = (abs(peak - peaks[q]) / peak if q in peaks and peak
+                                              else None)
+            peaks[q] = peak
+        rows.append(row)
+    why = (f"it stopped at max_rounds = {ref['max_rounds']}" if last >= ref["max_rounds"] else
+           "it stopped when every curve's peak had changed by less than the tolerance in two "
+           "rounds, or no speed further than min_step from the others was left")
+    return Table("refinement", f"Refinement of the speed grid around the response peaks "
+                 f"({', '.join(ref['quantities'])}; tolerance {ref['tolerance']:g}, min_step "
+                 f"{ref['min_step_kmh']:g} km/h, max_rounds {ref['max_rounds']}): round 0 is "
+                 f"the base grid with the resonance speeds; {last} refinement round(s) ran and "
+                 f"{why}. Peaks and changes are the largest over the trains and bridge cases.",
+                 pd.DataFrame(rows))

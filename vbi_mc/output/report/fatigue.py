@@ -9,7 +9,8 @@ import pandas as pd
 from vbi_mc.assess import columns as colname
 from vbi_mc.assess.fatigue import curve
 from vbi_mc.output.render import Figure, Table, pyplot
-from vbi_mc.output.report.data import case_label, passage_label
+from vbi_mc.output.report.data import passage_label
+from vbi_mc.output.report.style import legend_above
 
 
 def fatigue(data):
@@ -30,8 +31,7 @@ def fatigue(data):
         worst = worst if isinstance(worst, tuple) else (worst,)
         row = {"detail": d.name, "point": d.point, "height above centroid (m)": d.height,
                "S-N curve": curve(d.curve).name,
-               "most damaging case": case_label(dict(zip(data.design, worst, strict=True)),
-                                                data.design),
+               "most damaging case": data.label(dict(zip(data.design, worst, strict=True))),
                "mean D per passage there (-)": float(mean.max()),
                "largest D per passage (-)": float(runs[col].max()),
                "largest stress range (MPa)": runs[colname.stress_range(d.name)].max() / 1e6}
@@ -75,8 +75,7 @@ def _label_axes(axes):
     axes[1].set_title("Miner damage per passage, all passages", fontsize=10)
     for ax in axes:
         ax.grid(alpha=0.3)
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=7)
+        legend_above(ax, ncol=1)
 
 
 def lambda_method(data):

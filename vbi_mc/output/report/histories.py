@@ -9,6 +9,7 @@ import scipy.signal
 from vbi_mc.assess import columns as colname
 from vbi_mc.output.render import Figure, pyplot
 from vbi_mc.output.report.data import POINT_COLOURS, passage_label
+from vbi_mc.output.report.style import legend_above
 
 
 def history_figures(data):
@@ -56,7 +57,7 @@ def history_figures(data):
             for ax in axes[i]:
                 ax.grid(alpha=0.3)
                 if ax.get_legend_handles_labels()[0]:
-                    ax.legend(fontsize=7, ncol=3)
+                    legend_above(ax, ncol=3)
                 else:
                     ax.text(0.5, 0.5, "zero (no inertia in this model)", ha="center",
                             transform=ax.transAxes)

@@ -8,7 +8,7 @@ import pandas as pd
 
 from vbi_mc.assess import columns as colname
 from vbi_mc.output.render import Figure, Table, pyplot
-from vbi_mc.output.report.data import case_label
+from vbi_mc.output.report.style import legend_right
 
 
 def reliability(data):
@@ -54,11 +54,11 @@ def tails(data):
                 data.runs[c].isna().to_numpy() & pd.isna(worst[c]))
         u = np.sort(data.runs.loc[sel, col].to_numpy(float))
         fits = data.tail_fit(u)
-        label = f"{colname.limit_id(lim)} ({case_label(worst, data.design)})"
+        label = f"{colname.limit_id(lim)} ({data.label(worst)})"
         p = 1.0 - np.arange(1, u.size + 1) / (u.size + 1)
         line, = ax.semilogy(u, p, lw=1.0, label=label[:60])
         head = fits.iloc[0]
-        row = {"check": colname.limit_id(lim), "design case": case_label(worst, data.design),
+        row = {"check": colname.limit_id(lim), "design case": data.label(worst),
                "passages": int(head.n), "fit": head.fit, "A² (-)": head.gof_ad,
                "PPCC (-)": head.gof_ppcc}
         for _, f in fits.iterrows():
@@ -76,8 +76,7 @@ def tails(data):
     ax.set_ylabel("exceedance probability per passage (-)")
     ax.set_xlim(left=0)
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=6)
-    fig.tight_layout()
+    legend_right(fig, [ax], fontsize=6)
     m = data.camp.reliability.max_extrapolation
     return [Figure("exceedance", "Empirical exceedance curves of each check's utilisation in "
                    "its governing design case (the case with the largest utilisation).", fig),
@@ -111,8 +110,7 @@ def subset(data):
     ax.set_xlabel("intermediate threshold of the response")
     ax.set_ylabel("P(response > threshold) per passage (-)")
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=6)
-    fig.tight_layout()
+    legend_right(fig, [ax], fontsize=6)
     items.append(Figure("subset_levels", "Subset-simulation levels: each level's threshold "
                         "and the probability of exceeding it (the product of the conditional "
                         "probabilities up to it).", fig))

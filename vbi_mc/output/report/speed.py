@@ -9,6 +9,7 @@ import pandas as pd
 from vbi_mc.assess import columns as colname
 from vbi_mc.output.render import Figure, Table, pyplot
 from vbi_mc.output.report.data import POINT_COLOURS
+from vbi_mc.output.report.style import legend_above
 
 
 def _band(frame, col):
@@ -59,7 +60,7 @@ def speed_effect(data):
             ax.set_ylabel(unit)
             ax.set_title(f"{title}, model {model}", fontsize=10)
             ax.grid(alpha=0.3)
-        axes[0, j].legend(fontsize=7, ncol=2)
+        legend_above(axes[0, j], ncol=3)
     fig.tight_layout()
     marks = [f"{f1 * d / k * 3.6:.0f}" for k in range(1, 6)
              if speeds.min() * 0.95 <= f1 * d / k * 3.6 <= speeds.max() * 1.05]
@@ -106,7 +107,7 @@ def two_trains(data):
             ax.set_xlabel("speed (km/h)")
             ax.set_ylabel(f"two trains / one train, max {title} (-)")
             ax.grid(alpha=0.3)
-            ax.legend(fontsize=8)
+            legend_above(ax)
         fig.tight_layout()
         items.append(Figure("ratio", "Ratio of the largest mean peak response with two trains "
                             "(over dx) to that with one train (paper Figs. 28-29).", fig))

@@ -7,7 +7,6 @@ import pandas as pd
 
 from vbi_mc.assess import columns as colname
 from vbi_mc.output.render import Figure, Table, fmt, pyplot
-from vbi_mc.output.report.data import case_label
 
 
 def _governing_row(data, runs, key):
@@ -34,7 +33,7 @@ def verdict(data):
             limit = value / util if util else lim.value_at(float(row.speed_kmh))
             out = {"model": model} if len(models) > 1 else {}
             out.update({"check": f"{lim.code} {lim.clause}", "quantity": lim.quantity,
-                        "governing case": case_label(row, [c for c in data.design
+                        "governing case": data.label(row, [c for c in data.design
                                                            if c != "model"]),
                         "location": row[colname.limit(key, "location")], "max value": value,
                         "limit": limit, "unit": lim.unit, "max utilisation": util})
