@@ -31,7 +31,9 @@ TASK_PASSAGES = 8    # single-passage cases packed into one task, to spread the 
 class Progress:
     """A progress bar with ETA on a terminal; a line per tenth of the work otherwise."""
 
-    def __init__(self, total, stream=sys.stderr):
+    def __init__(self, total, stream=None):
+        # sys.stderr when the bar starts, not when this module was imported (it may be replaced)
+        stream = sys.stderr if stream is None else stream
         self.total, self.done, self.t0, self.stream = total, 0, time.perf_counter(), stream
         self.tty = hasattr(stream, "isatty") and stream.isatty()
         self.last_tenth = -1
