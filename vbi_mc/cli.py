@@ -28,7 +28,7 @@ track irregularities, speeds, train offsets and uncertain parameters, and checks
 Shinkansen and Eurocode limits with probabilities of exceedance, fatigue damage and HTML/PDF
 reports.
 
-Start with:  vbi-mc run campaigns/default.toml --report
+Start with:  vbi-mc example default --out my.toml && vbi-mc run my.toml --report
 """
 
 
@@ -76,10 +76,17 @@ def cmd_modes(args):
     from vbi_mc.assess.codes import dynamic_analysis as dyn
 
     name = args.bridge_option or args.bridge
+    camp = _campaign_of(name) if name.endswith(".toml") else None
     train_list = [_train(t) for t in args.train or []]
-    if not train_list and name.endswith(".toml"):
-        train_list = _campaign_trains(name)
-    lo, hi = _speed_range(args.speeds)
+    if not train_list and camp is not None:
+        train_list = [camp.build({"train": lab, "speed_kmh": 100.0,
+                                  "dx_m": float("nan")})[1][0].train for lab in camp.labels]
+    if args.speeds is None and camp is not None:
+        speeds = camp.cases().speed_kmh
+        lo, hi, where = float(speeds.min()), float(speeds.max()), " (the campaign's speeds)"
+    else:
+        lo, hi = _speed_range(args.speeds or "0:420")
+        where = ""
     for label, bridge in _bridges(name):
         m = bridge.modes(min(args.n, bridge.free.size))
         print(f"{bridge!r}" + (f", {label}" if label else "")
@@ -90,42 +97,25 @@ def cmd_modes(args):
             speeds = [f"{v:.1f} (i = {i})" for i, v in
                       dyn.resonance_speeds(m.frequencies[0], d, args.orders) if lo <= v <= hi]
             print(f"resonance speeds n0·D/i of {train.name} (D = {d:g} m) in {lo:g}-{hi:g} "
-                  f"km/h: {', '.join(speeds) if speeds else 'none'}")
+                  f"km/h{where}: {', '.join(speeds) if speeds else 'none'}")
 
 
 def _print_resonances(camp, cases):
     """The bridge's first frequencies and each train's resonance speeds in the swept range."""
-    speeds = cases.speed_kmh.to_numpy(dtype=float)
-    lo, hi = float(speeds.min()), float(speeds.max())
-    seen = set()
-    for _, case in cases.iterrows():
-        bridge = camp.bridge_of(case.to_dict())
-        m = bridge.modes(min(5, bridge.free.size))
-        key = tuple(np.round(m.frequencies, 6))
-        if key in seen:
-            continue
-        seen.add(key)
-        print("  bridge modes: " + ", ".join(f"{f:.3f} Hz {k}" for f, k in
-                                            zip(m.frequencies, m.kinds, strict=True)),
-              file=sys.stderr)
-        for label in camp.labels:
-            found = [f"{v:.1f}" for _, v in camp.resonances(label, case.to_dict())
-                     if lo <= v <= hi]
-            if found:
-                print(f"    resonance speeds n0·D/i of {label} in {lo:g}-{hi:g} km/h: "
-                      f"{', '.join(found)}", file=sys.stderr)
+    from vbi_mc.campaign import cases as case_rules
+
+    for line in case_rules.resonance_lines(camp, cases):
+        print(line, file=sys.stderr)
 
 
-def _campaign_trains(path):
-    """The trains of a campaign file, when it is one (for the resonance speeds)."""
+def _campaign_of(path):
+    """The campaign of a file, when it is one (a bridge-only file is not)."""
     from vbi_mc import campaign
 
     try:
-        camp = campaign.load(path)
+        return campaign.load(path)
     except campaign.SpecError:
-        return []
-    return [camp.build({"train": lab, "speed_kmh": 100.0, "dx_m": float("nan")})[1][0].train
-            for lab in camp.labels]
+        return None
 
 
 def _speed_range(text):
@@ -258,8 +248,9 @@ def cmd_run(args):
     status, done, _ = ("new", 0, None) if args.fresh else campaign.state(camp, args.out)
     out = campaign.results_dir(camp, args.out)
     if status == "complete":
-        print(f"already complete: {out / 'runs.parquet'} ({done} passages); nothing was run "
-              "or changed (use --fresh to run it again)")
+        print(f"already complete: {out / 'runs.parquet'} ({done} passages); no passage was "
+              "run and the results are unchanged (use --fresh to run it again)"
+              + ("; the report is built again from them" if args.report else ""))
     else:
         what = f"{total} passages"
         if camp.subset is not None:
@@ -275,7 +266,8 @@ def cmd_run(args):
             warning = note.removeprefix("WARNING: ")
             print(f"  warning: {warning}" if warning != note else f"  default: {note}",
                   file=sys.stderr)
-        _print_resonances(camp, cases)
+        if not args.quiet:
+            _print_resonances(camp, cases)
         campaign.run(camp, out=args.out, jobs=args.jobs, backend=args.backend,
                      scheduler=args.scheduler, workers=args.workers,
                      progress=not args.quiet, fresh=args.fresh)
@@ -317,7 +309,7 @@ def cmd_summary(args):
     print(f"{res.meta.get('campaign', out.name)}: {len(runs)} passages in "
           f"{runs.groupby(design, dropna=False).ngroups} design cases ({', '.join(design)})")
     print("\nthe governing design case of every check (probabilities are per design case):")
-    print(_governing_cases(table, design).to_string(**fmt))
+    print(res.governing(table).to_string(**fmt))
     pooled = res.pooled()
     if pooled is not None:
         written["summary_pooled.csv"] = pooled
@@ -354,27 +346,6 @@ def cmd_summary(args):
     print(f"\nwritten: {', '.join(str(out / n) for n in written)}")
 
 
-def _governing_cases(table, design):
-    """Per quantity, the case with the largest probability (or value when deterministic)."""
-    import pandas as pd
-
-    rows = []
-    for q, frame in table.groupby("quantity", sort=False):
-        prob = frame[frame.kind.isin(("probability", "subset"))]
-        pick = (prob.loc[prob.p.idxmax()] if len(prob) and (prob.p.max() > 0
-                                                           or frame.value.isna().all())
-                else frame.loc[frame.value.idxmax()])
-        row = {"quantity": colname.limit_key(q)}
-        row.update({c: pick[c] for c in design})
-        row.update(kind=pick["kind"], value=pick["value"], ok=bool(pick["ok"]))
-        if pick["kind"] in ("probability", "subset"):
-            row.update(n=int(pick["n"]), k=int(pick["k"]), p=pick["p"],
-                       interval=f"[{pick['p_low']:.3g}, {pick['p_high']:.3g}]",
-                       beta=pick["beta"])
-        rows.append(row)
-    return pd.DataFrame(rows)
-
-
 def _thresholds(items):
     """COLUMN=VALUE options as a dict, checked before anything is computed or written."""
     import math
@@ -408,12 +379,10 @@ def cmd_converge(args):
     from vbi_mc.campaign import convergence, worker
 
     camp = campaign.load(args.campaign)
-    cases = camp.cases()
-    if not 0 <= args.case < len(cases):
-        raise UserError(f"--case {args.case}: the campaign has cases 0..{len(cases) - 1}")
+    cases = convergence.cases_with(camp, args.case, args.results)
     if args.profiles < 1:
         raise UserError(f"--profiles {args.profiles}: at least 1")
-    case = cases.iloc[args.case].to_dict()
+    case = cases[cases.case_id == args.case].iloc[0].to_dict()
     bridge, passages = camp.build(case)
     samples = list(range(min(args.profiles, camp.samples_per_case(case))))
     profs = camp.profiles(bridge, passages, int(case["case_id"]), samples, case["model"])
@@ -431,6 +400,30 @@ def cmd_converge(args):
     print(f"{camp.name}: case {args.case} ({case['model']}, {case['speed_kmh']:g} km/h), "
           f"{len(samples) if profs else 1} passage(s)")
     print(convergence.format_study(study))
+
+
+def cmd_example(args):
+    from pathlib import Path
+
+    from vbi_mc.campaign import examples
+
+    if args.name is None:
+        for name in examples.names():
+            print(f"{name:<12} {examples.summary(name)}")
+        print("\nvbi-mc example NAME > my.toml (or --out my.toml) writes one; vbi-mc run "
+              "my.toml runs it")
+        return
+    text = examples.text(args.name)
+    if args.out is None:
+        sys.stdout.flush()
+        raw = getattr(sys.stdout, "buffer", None)    # UTF-8 whatever the console's encoding
+        raw.write(text.encode()) if raw is not None else sys.stdout.write(text)
+        return
+    path = Path(args.out)
+    if path.exists():
+        raise UserError(f"--out {args.out}: the file exists; give another name or remove it")
+    path.write_text(text, encoding="utf-8")
+    print(f"written: {path} (vbi-mc run {path} runs it)", file=sys.stderr)
 
 
 def cmd_report(args):
@@ -467,7 +460,7 @@ def build_parser():
     parser.add_argument("--version", action="version", version=f"vbi-mc {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for add in (_modes_parser, _passage_parsers, _run_parser, _converge_parser,
-                _summary_parser, _report_parser):
+                _summary_parser, _report_parser, _example_parser):
         add(sub)
     return parser
 
@@ -480,8 +473,8 @@ def _modes_parser(sub):
     p.add_argument("--train", action="append", help="a train for its resonance speeds "
                    "(ktx[:N[:paper]], hslm:A1..A10 or TOML; repeatable); default the "
                    "campaign file's trains")
-    p.add_argument("--speeds", default="0:420", help="range of the resonance speeds listed, "
-                   "LOW:HIGH km/h")
+    p.add_argument("--speeds", help="range of the resonance speeds listed, LOW:HIGH km/h "
+                   "(default: a campaign file's speeds, else 0:420)")
     p.add_argument("--orders", type=int, default=4, help="resonance orders i = 1..ORDERS")
     p.set_defaults(func=cmd_modes)
 
@@ -513,14 +506,20 @@ def _passage_parsers(sub):
 def _run_parser(sub):
     p = sub.add_parser("run", help="run a Monte Carlo campaign file")
     p.add_argument("campaign", help="campaign TOML file")
-    p.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="joblib workers")
-    p.add_argument("--backend", choices=("loky", "dask"), default="loky")
+    p.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
+                   help="worker processes (default: this machine's CPU count, %(default)s); "
+                   "1 solves in this process")
+    p.add_argument("--backend", choices=("loky", "dask"), default="loky",
+                   help="where the tasks run: loky, processes on this machine (default), or "
+                   "dask, a dask.distributed scheduler (--scheduler) or local cluster "
+                   "(--workers)")
     p.add_argument("--scheduler", help="dask scheduler address (default: a local cluster)")
     p.add_argument("--workers", type=int, help="dask local cluster workers")
     p.add_argument("--batch-size", type=int, help="profiles per solve (overrides the file)")
     p.add_argument("--out", help="results directory (default results/<campaign>)")
     p.add_argument("--fresh", action="store_true", help="discard earlier results, do not resume")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--quiet", action="store_true", help="no progress bar, bridge modes or "
+                   "resonance speeds")
     p.add_argument("--report", action="store_true", help="build the report when done")
     p.set_defaults(func=cmd_run)
 
@@ -529,7 +528,10 @@ def _converge_parser(sub):
     p = sub.add_parser("converge", help="change of every peak quantity with dt and the modes "
                        "kept, for one case of a campaign")
     p.add_argument("campaign", help="campaign TOML file")
-    p.add_argument("--case", type=int, default=0, help="case id (default 0)")
+    p.add_argument("--case", type=int, default=0, help="case id (default 0); a refinement "
+                   "round's case needs the campaign's results")
+    p.add_argument("--results", help="results directory of the campaign, for the cases of "
+                   "its refinement rounds (default results/<campaign>)")
     p.add_argument("--profiles", type=int, default=4, help="track profiles of the case")
     p.add_argument("--dt", nargs="+", default=None,
                    help="s (default: the campaign's dt, twice and half of it)")
@@ -557,6 +559,14 @@ def _report_parser(sub):
     p.add_argument("--format", default="html,pdf", help="html, pdf or html,pdf")
     p.add_argument("--out", help="output directory (default reports/<campaign>)")
     p.set_defaults(func=cmd_report)
+
+
+def _example_parser(sub):
+    p = sub.add_parser("example", help="list the example campaign files, or print one")
+    p.add_argument("name", nargs="?", help="an example's name (default: list them)")
+    p.add_argument("--out", help="write it to this file (refused if it exists) instead of "
+                   "printing it")
+    p.set_defaults(func=cmd_example)
 
 
 def main(argv=None):

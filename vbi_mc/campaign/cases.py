@@ -81,6 +81,35 @@ def resonances(camp, label, case=None):
     return dyn.resonance_speeds(bridge.frequencies(1)[0], dyn.coach_length(train), orders)
 
 
+def resonance_lines(camp, cases, most=2):
+    """Lines of the bridge's first frequencies and each train's resonance speeds in the cases'
+    speed range, for the first ``most`` of their bridges (sampled stiffness or mass give one
+    per case; damping moves no frequency)."""
+    speeds = cases.speed_kmh.to_numpy(dtype=float)
+    lo, hi = float(speeds.min()), float(speeds.max())
+    keys = [c for c in cases.columns if c.startswith("bridge.") and c != "bridge.damping_ratio"]
+    distinct = cases.drop_duplicates(keys) if keys else cases.iloc[:1]
+    lines, seen = [], set()
+    for case in distinct.iloc[:most].to_dict("records"):
+        bridge = camp.bridge_of(case)
+        m = bridge.modes(min(5, bridge.free.size))
+        key = tuple(np.round(m.frequencies, 6))
+        if key in seen:
+            continue
+        seen.add(key)
+        lines.append("  bridge modes: " + ", ".join(
+            f"{f:.3f} Hz {k}" for f, k in zip(m.frequencies, m.kinds, strict=True)))
+        for label in camp.labels:
+            found = [f"{v:.1f}" for _, v in resonances(camp, label, case) if lo <= v <= hi]
+            if found:
+                lines.append(f"    resonance speeds n0·D/i of {label} in {lo:g}-{hi:g} km/h: "
+                             f"{', '.join(found)}")
+    if len(distinct) > most:
+        lines.append(f"  ({len(distinct) - most} more bridges of other parameters: vbi-mc "
+                     "modes lists any)")
+    return lines
+
+
 def refined_cases(camp, cases, runs):
     """The next round of an EN 1991-2 sweep: speeds added around the peaks of every curve
     (per model, train and the other design values) that has not converged; an empty frame

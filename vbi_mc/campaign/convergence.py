@@ -149,3 +149,27 @@ def format_study(result, quantities=None):
     lines.append(f"{'largest':<{name_w}}" + "".join(f"{100 * v:>{width}.3f}"
                                                   for v in s.worst_change))
     return "\n".join(lines)
+
+
+def cases_with(camp, case_id, results=None):
+    """The campaign's cases with ``case_id`` among them, else `SpecError` saying which exist.
+
+    An EN 1991-2 sweep's refinement rounds are replayed from its results directory
+    (``results``, default ``results/<campaign>``): their speeds follow the responses found.
+    """
+    from vbi_mc.campaign import runner, store
+    from vbi_mc.campaign.schema.values import SpecError
+
+    cases = camp.cases()
+    known = f"cases 0..{len(cases) - 1}"
+    if camp.refines:
+        out = store.results_dir(camp, results)
+        if store.check_owner(camp, out):
+            cases, _ = runner.plan(camp, out)
+            known = f"cases 0..{len(cases) - 1} with the refinement rounds in {out}"
+        else:
+            known += (f" before its refinement rounds, whose cases come from its results: "
+                      f"{out} has none (run it, or give --results DIR)")
+    if case_id not in set(cases.case_id.astype(int)):
+        raise SpecError(f"--case {case_id}: the campaign has {known}")
+    return cases

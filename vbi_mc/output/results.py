@@ -76,6 +76,27 @@ class Results(store.Stored):
             table.attrs["design_columns"] = design
         return self._per_year(table)
 
+    def governing(self, table=None):
+        """Per quantity, the design case with the largest probability (the largest value where
+        no case has a probability above 0): one row each, as `vbi-mc summary` prints it.
+        ``table``: a `probabilities` table (default the campaign's checks)."""
+        table = self.probabilities() if table is None else table
+        rows = []
+        for q, frame in table.groupby("quantity", sort=False):
+            prob = frame[frame.kind.isin(("probability", "subset"))]
+            pick = (prob.loc[prob.p.idxmax()] if len(prob) and (prob.p.max() > 0
+                                                               or frame.value.isna().all())
+                    else frame.loc[frame.value.idxmax()])
+            row = {"quantity": colname.limit_key(q)}
+            row.update({c: pick[c] for c in self.design_columns})
+            row.update(kind=pick["kind"], value=pick["value"], ok=bool(pick["ok"]))
+            if pick["kind"] in ("probability", "subset"):
+                row.update(n=int(pick["n"]), k=int(pick["k"]), p=pick["p"],
+                           interval=f"[{pick['p_low']:.3g}, {pick['p_high']:.3g}]",
+                           beta=pick["beta"])
+            rows.append(row)
+        return pd.DataFrame(rows)
+
     def _per_year(self, table):
         n = self.campaign.passages_per_year
         if not n or table.empty or "p" not in table:
