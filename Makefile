@@ -38,6 +38,7 @@ report: $(STAMP)
 	$(BIN)/vbi-mc report --latest
 
 bench: $(STAMP)
+	$(BIN)/python -m vbi_mc.warmup
 	$(BIN)/python tests/bench.py
 
 clean:

@@ -17,6 +17,7 @@ from vbi_mc.campaign import convergence
 from vbi_mc.excitation import psd, track
 from vbi_mc.solve import kernel, modal
 from vbi_mc.solve.integrators import rigid
+from vbi_mc.solve.kernel import variants
 from vbi_mc.solve.passage import Axles, time_grid
 
 POINTS = ["A", "B", "C"]
@@ -104,6 +105,37 @@ def test_a_point_recording_is_bit_identical_whatever_the_batch(n):
     assert small[0].shape[1] > 0 and small[1].shape[0] > 0
     for a, b in zip(small, big, strict=True):
         np.testing.assert_array_equal(a, b[..., :3])
+
+
+def test_a_batch_waits_in_8_lanes_for_its_64_lane_variant(monkeypatch):
+    # a 64-lane variant neither compiled nor cached is not compiled on the way (minutes): the
+    # solve restarts in 8-lane tiles, with the same results to the last bit
+    bridge, passage, prof, kw = _short_ktx_batch(48, seed=2)
+    seen = []
+    check = variants.check
+
+    def recorded(ready):
+        store = extract.channels_needed(bridge, POINTS)
+        monkeypatch.setattr(variants, "ready", lambda args: ready)
+        with variants.allow_wide(False):
+            res = vm.simulate(bridge, passage, profiles=[prof], record=store, **kw)
+        return [store.hist, store.high, store.low, res._vehicle["peak_body_acceleration"]]
+
+    def spy(args, width):
+        ok = check(args, width)
+        seen.append((width, ok))
+        return ok
+
+    monkeypatch.setattr(variants, "check", spy)
+    wide = recorded(True)
+    assert seen == [(64, True)]
+    seen.clear()
+    narrow = recorded(False)
+    assert seen == [(64, False), (8, True)]
+    for a, b in zip(wide, narrow, strict=True):
+        np.testing.assert_array_equal(a, b)
+    with variants.allow_wide():
+        assert variants.check(None, 64)          # allowed: compile on the way, not asked
 
 
 def test_point_recording_and_full_recording_agree_with_the_residual_mode():

@@ -57,6 +57,7 @@ import scipy.sparse
 from vbi_mc.solve import coupling, kernel
 from vbi_mc.solve.integrators.base import Integrator, register
 from vbi_mc.solve.integrators.quasi_static import QuasiStatic
+from vbi_mc.solve.kernel import variants
 from vbi_mc.solve.modal import ModalBasis, axle_rows
 from vbi_mc.solve.passage import newmark_constants, per_track, smoothstep
 from vbi_mc.solve.recording import FullRecorder, PointRecorder
@@ -389,10 +390,14 @@ class RigidTrack(Integrator):
                        np.zeros(n + (3,)))
             yield _Chunk(self, k0, k1, on, elem, rows, irr)
 
-    def run(self, recorder):
-        """Integrate chunk by chunk; the recorder takes each chunk's outputs (B columns)."""
+    def run(self, recorder, width=None):
+        """Integrate chunk by chunk; the recorder takes each chunk's outputs (B columns).
+
+        Tiles of ``width`` lanes (default `kernel.tile_width`); 64-lane tiles whose compiled
+        variant is not ready, and may not be compiled now, give way to 8-lane ones
+        (`vbi_mc.solve.kernel.variants`: the results are the same)."""
         nb, nv, na, batch = self.nb, self.veh.n, self.coupled.size, self.batch
-        width = kernel.tile_width(batch)
+        width = kernel.tile_width(batch) if width is None else width
         tiles = -(-batch // width)
         padded = tiles * width
         like = kernel.like(width)
@@ -414,11 +419,14 @@ class RigidTrack(Integrator):
             if ch.k0 == 0:
                 self._initial(ch, veh, st, out, profiles, full)
             channels = recorder.chunk_begin(ch, out)
+            args = (ws, veh, st, Output(*(kernel.by_tile(a, width) for a in out)),
+                    1 if ch.k0 == 0 else 0, tuple(_read_only(kernel.by_tile(a, width))
+                                                  for a in profiles),
+                    self.consts, full, channels, like)
+            if ch.k0 == 0 and not variants.check(args, width):
+                return self.run(recorder, kernel.WIDTHS[0])     # begins the recorder anew
             with kernel.compiled():
-                kernel.run_chunk(ws, veh, st, Output(*(kernel.by_tile(a, width) for a in out)),
-                                 1 if ch.k0 == 0 else 0,
-                                 tuple(kernel.by_tile(a, width) for a in profiles),
-                                 self.consts, full, channels, like)
+                kernel.run_chunk(*args)
             nc = ch.nc
             recorder.chunk_end(ch, Output(*(a[:nc, :, :batch] for a in out)))
         return recorder.finish()
@@ -456,6 +464,14 @@ class RigidTrack(Integrator):
             out.vehicle[0, 0] = force.min(axis=0) if n else np.inf
             out.vehicle[0, 1] = ((load - force) / load).max(axis=0) if n else -np.inf
             out.vehicle[0, 2] = np.abs(y).max(axis=0) if y.shape[0] else 0.0
+
+
+def _read_only(a):
+    """A read-only view: the step only reads the profiles, and one array type whether they are
+    the caller's or a worker's memory-mapped copy saves a compiled variant."""
+    view = a.view()
+    view.flags.writeable = False
+    return view
 
 
 def _columnwise(a, b):

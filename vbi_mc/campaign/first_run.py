@@ -1,0 +1,84 @@
+"""Before a campaign's first run: compile the solver's step once, in the open.
+
+On a fresh installation the compiled step (`vbi_mc.solve.kernel.variants`) is not in numba's
+cache yet. Left to the workers, each would compile the same variants at once while the progress
+line showed nothing; here the variants the campaign needs are compiled first, in parallel
+processes, with a message saying so and how long it took, and the workers then load them. The
+progress line's rate and ETA start after it.
+
+The 64-lane tiles are compiled only for campaigns long enough to repay them: they take minutes
+to compile and save about 45 % of the solve per profile (8-lane tiles run 1.8 times slower,
+`vbi_mc.solve.kernel.lanes`), so at about 175 passages/s per process (``make bench``) they pay
+from roughly 100,000 passages on. Once compiled (here, or by ``python -m vbi_mc.warmup``) every
+campaign uses them.
+"""
+
+from __future__ import annotations
+
+import sys
+import threading
+import time
+
+from vbi_mc.solve import precompile
+
+WIDE_PAYS_PASSAGES = 100_000
+WIDE_BATCH = 64       # a batch of fewer profiles runs in 8-lane tiles anyway
+ANNOUNCE_AFTER_S = 2.0   # loading cached variants takes about a second
+
+
+def wanted(camp, cases, passages):
+    """The step's variants (tile width, tracks with profiles) that ``passages`` passages of
+    these cases solve; none for the ballasted track or a static model (no coupled step)."""
+    if camp.track.model != "rigid" or set(camp.models) <= {"static"}:
+        return []
+    tracks = [1]
+    if (camp.second is not None and not camp.smooth and "dx_m" in cases
+            and cases.dx_m.notna().any()):
+        tracks.append(2)
+    widths = [8]
+    if camp.batch_size >= WIDE_BATCH and passages >= WIDE_PAYS_PASSAGES:
+        widths.append(64)
+    return [(w, t) for w in widths for t in tracks]
+
+
+def compile_step(camp, cases, passages, stream=sys.stderr, quiet=False):
+    """Compile the variants the campaign needs that are not cached; returns the seconds spent
+    (0.0 when nothing was missing). Finding out loads what is cached and compiles the smaller
+    functions the step's setup calls, so the message comes as soon as that takes a while."""
+    wanted_now = wanted(camp, cases, passages)
+    if not wanted_now:
+        return 0.0
+    said = threading.Event()
+    lock = threading.Lock()
+    t0 = time.perf_counter()
+
+    def announce(todo=None):
+        with lock:
+            if said.is_set() or quiet:
+                said.set()
+                return
+            said.set()
+            what = ""
+            if todo:
+                what = ": " + ", ".join(f"{w}-lane tiles on {t} track{'s' if t > 1 else ''}"
+                                        for w, t in todo)
+            long = todo and any(w > 8 for w, _ in todo)
+            stream.write(f"compiling the solver's step (first run only){what}; "
+                         f"{'several minutes' if long else 'about a minute'} on 2 cores ...\n")
+            stream.flush()
+
+    timer = threading.Timer(ANNOUNCE_AFTER_S, announce)
+    timer.start()
+    try:
+        todo = precompile.missing(wanted_now)
+        timer.cancel()
+        if todo:
+            announce(todo)
+            precompile.compile_ahead(todo)
+    finally:
+        timer.cancel()
+    seconds = time.perf_counter() - t0
+    if said.is_set() and not quiet:
+        stream.write(f"compiled in {seconds:.0f} s; cached for every later run\n")
+        stream.flush()
+    return seconds if said.is_set() else 0.0
