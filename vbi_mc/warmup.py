@@ -5,7 +5,9 @@ The step is compiled per tile width (8 or 64 lanes) and per number of tracks car
 faster per profile, take minutes each: they are compiled only here, by ``make test`` and
 ``make bench`` (which run this first), and by campaigns long enough to repay them. The variants
 compile side by side, one process per core, each running a few steps of a real passage, so that
-what it caches is exactly what a solve then loads.
+what it caches is exactly what a solve then loads. ``python -m vbi_mc.warmup 64x1 8x1`` compiles
+only the variants named (``make test`` leaves out the 64-lane step on two tracks, which no test
+needs: a solve without it runs in 8-lane tiles).
 """
 
 from __future__ import annotations
@@ -19,9 +21,25 @@ from vbi_mc.solve import precompile
 VARIANTS = ((64, 1), (64, 2), (8, 1), (8, 2))
 
 
-def main():
+def parse(names):
+    """Variants named as ``64x1`` (tile width x tracks); none: all of them."""
+    if not names:
+        return VARIANTS
+    out = []
+    for name in names:
+        width, _, tracks = name.partition("x")
+        if not (width.isdigit() and tracks.isdigit() and (int(width), int(tracks)) in VARIANTS):
+            print(f"variant {name!r} is unknown: allowed "
+                  + ", ".join(f"{w}x{t}" for w, t in VARIANTS), file=sys.stderr)
+            raise SystemExit(2)
+        out.append((int(width), int(tracks)))
+    return tuple(out)
+
+
+def main(argv=()):
+    wanted = parse(argv)
     t0 = time.perf_counter()
-    for (width, tracks), seconds in precompile.compile_ahead(VARIANTS).items():
+    for (width, tracks), seconds in precompile.compile_ahead(wanted).items():
         print(f"compiled step, {width}-lane tiles, profiles on {tracks} track(s): "
               f"{seconds:.0f} s", flush=True)
     print(f"warm-up: {time.perf_counter() - t0:.0f} s")
@@ -29,4 +47,4 @@ def main():
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main(sys.argv[1:]))
