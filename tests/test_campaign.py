@@ -295,7 +295,9 @@ def test_killed_campaign_leaves_no_worker_alive(tmp_path):
     cmd = [sys.executable, "-m", "vbi_mc.cli", "run", str(path), "--jobs", "2",
            "--batch-size", "4", "--out", str(out), "--quiet"]
     env = dict(os.environ, PYTHONPATH=str(Path(campaign.__file__).parents[2]))
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    log = tmp_path / "stderr.txt"
+    with log.open("w") as stderr:   # the workers and loky's resource tracker write here too
+        proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=stderr)
     deadline = time.time() + 120
     while time.time() < deadline and not list((out / "chunks").glob("*.parquet")):
         time.sleep(0.05)
@@ -307,6 +309,10 @@ def test_killed_campaign_leaves_no_worker_alive(tmp_path):
     while time.time() < deadline and any(_alive(p) for p in kids):
         time.sleep(0.1)
     assert not [p for p in kids if _alive(p)], "workers outlived the killed campaign"
+    # the tracker removed the killed run's memmapping folders and semaphores without a warning
+    # ("resource_tracker: There appear to be 2 leaked folder objects ...")
+    assert "leaked" not in log.read_text(), log.read_text()[-500:]
+    assert not list(Path("/dev/shm").glob(f"joblib_memmapping_folder_{proc.pid}_*"))
 
 
 def test_a_rerun_of_a_finished_campaign_changes_nothing(reference, capsys):
@@ -318,6 +324,57 @@ def test_a_rerun_of_a_finished_campaign_changes_nothing(reference, capsys):
     assert "already complete" in printed and "passages/s" not in printed
     assert {f: f.read_bytes() for f in out.rglob("*") if f.is_file()} == files
     assert {f: f.stat().st_mtime_ns for f in files} == mtimes
+
+
+def test_a_history_asked_for_later_solves_just_its_passage(reference, tmp_path, capsys):
+    """What is recorded does not decide whether results are the same: adding a history to a
+    finished campaign keeps its spec hash, solves that one passage again and changes no row."""
+    import shutil
+
+    path, done, runs = reference
+    out = tmp_path / "r"
+    shutil.copytree(done, out)
+    chunks = {f: (f.read_bytes(), f.stat().st_mtime_ns) for f in (out / "chunks").iterdir()}
+    more = write(tmp_path, BASE.replace("histories = [[1, 2]]", "histories = [[1, 2], [0, 3]]"))
+    assert campaign.load(more).spec_hash == campaign.load(path).spec_hash
+    assert campaign.state(campaign.load(more), out)[0] == "partial"
+    assert cli.main(["run", str(more), "--out", str(out), "--jobs", "1", "--quiet"]) == 0
+    err = capsys.readouterr().err
+    assert "(all done; 1 newly asked histories: their passages are solved again" in err
+    assert {f: (f.read_bytes(), f.stat().st_mtime_ns) for f in (out / "chunks").iterdir()} \
+        == chunks
+    _same(pd.read_parquet(out / "runs.parquet"), runs)
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["resumed_passages"] == len(runs) and meta["spec_hash"] == campaign.load(
+        more).spec_hash
+    # the history is the one a run asking for it from the start saves
+    fresh = campaign.run(campaign.load(more), out=tmp_path / "fresh", jobs=1, progress=False)
+    name = "histories/case000000_sample000003.parquet"
+    pd.testing.assert_frame_equal(pd.read_parquet(out / name), pd.read_parquet(fresh / name))
+    assert campaign.state(campaign.load(more), out)[0] == "complete"
+    from vbi_mc.output import results
+
+    assert results.open_results(out).history(0, 3).shape[0] > 0
+
+
+def test_results_of_the_earlier_spec_hash_are_still_this_campaigns(reference, tmp_path):
+    """A directory written before histories left the hash (vbi-mc 0.1.0) is still accepted."""
+    import shutil
+
+    path, done, _ = reference
+    out = tmp_path / "r"
+    shutil.copytree(done, out)
+    camp = campaign.load(path)
+    old = camp.spec_hashes[1]
+    assert old != camp.spec_hash
+    for name in ("spec.json", "meta.json"):
+        data = json.loads((out / name).read_text())
+        data["spec_hash"] = old
+        (out / name).write_text(json.dumps(data))
+    assert campaign.state(camp, out)[0] == "complete"
+    from vbi_mc.output import results
+
+    assert len(results.open_results(out).runs) == 10
 
 
 def test_every_column_is_the_same_whatever_the_batch_and_the_histories_saved(tmp_path):

@@ -245,7 +245,8 @@ def cmd_run(args):
     camp = campaign.load(args.campaign, batch_size=args.batch_size)
     cases = camp.cases()
     total = sum(camp.samples_per_case(c) for c in cases.to_dict("records"))
-    status, done, _ = ("new", 0, None) if args.fresh else campaign.state(camp, args.out)
+    status, done, known_total = (("new", 0, None) if args.fresh
+                                 else campaign.state(camp, args.out))
     out = campaign.results_dir(camp, args.out)
     if status == "complete":
         print(f"already complete: {out / 'runs.parquet'} ({done} passages); no passage was "
@@ -258,8 +259,12 @@ def cmd_run(args):
             what = (f"subset simulation of {len(sub.limit_states)} limit state(s): "
                     f"{sub.n_per_level} passages at level 0, then "
                     f"{round(sub.n_per_level * (1 - sub.p0))} a level until the threshold")
-        print(f"campaign {camp.name!r}: {len(cases)} cases, {what}"
-              + (f" ({done} already done)" if done else "")
+        missing = campaign.store.missing_histories(camp, out)
+        known = f" ({done} already done)" if done else ""
+        if done and done == known_total and missing:
+            known = (f" (all done; {len(missing)} newly asked histories: their passages are "
+                     "solved again, the rows unchanged)")
+        print(f"campaign {camp.name!r}: {len(cases)} cases, {what}{known}"
               + f", model(s) {', '.join(camp.models)}, dt {camp.dt:g} s, backend "
               f"{args.backend}", file=sys.stderr)
         for note in camp.notes:

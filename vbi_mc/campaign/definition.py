@@ -101,9 +101,21 @@ class Campaign:
 
     @property
     def spec_hash(self):
-        """SHA-256 of the campaign's content, without the execution settings."""
+        """SHA-256 of what decides the results: the campaign's content without the execution
+        settings (batch_size) and without what is only recorded ([outputs] histories: every
+        column is the same whatever histories are saved)."""
+        return self._hash(("campaign", "batch_size"), ("outputs", "histories"))
+
+    @property
+    def spec_hashes(self):
+        """The hashes a results directory of this campaign may carry: `spec_hash`, and the
+        hash of vbi-mc 0.1.0 before issue 24 (histories counted) for directories it wrote."""
+        return (self.spec_hash, self._hash(("campaign", "batch_size")))
+
+    def _hash(self, *left_out):
         raw = json.loads(json.dumps(self.raw, default=str))
-        raw.get("campaign", {}).pop("batch_size", None)
+        for table, key in left_out:
+            raw.get(table, {}).pop(key, None)
         return hashlib.sha256(json.dumps(raw, sort_keys=True).encode()).hexdigest()
 
     @property

@@ -43,9 +43,32 @@ class Loky(Executor):
         from joblib import Parallel, delayed, parallel_config
 
         me = os.getpid()
+        _start_quiet_resource_tracker()
         with parallel_config(backend="loky", n_jobs=self.jobs, inner_max_num_threads=1):
             yield from Parallel(return_as="generator_unordered")(
                 delayed(tagged)(i, me, *a) for i, a in enumerate(args))
+
+
+# After a SIGKILL of the campaign, loky's resource tracker (a process of its own) removes the
+# memmapping folders and semaphores the campaign could not, and warns for each kind that it had
+# to ("There appear to be 2 leaked folder objects"). The cleanup is its job and nothing is left
+# for the user to do, so the tracker starts with that warning off; its others stay on.
+QUIET_TRACKER = "ignore:resource_tracker:UserWarning:joblib.externals.loky.backend.resource_tracker"
+
+
+def _start_quiet_resource_tracker():
+    """Start loky's resource tracker (once per process) with its leak warning filtered."""
+    from joblib.externals.loky.backend import resource_tracker
+
+    saved = os.environ.get("PYTHONWARNINGS")
+    os.environ["PYTHONWARNINGS"] = ",".join(w for w in (saved, QUIET_TRACKER) if w)
+    try:
+        resource_tracker.ensure_running()
+    finally:
+        if saved is None:
+            del os.environ["PYTHONWARNINGS"]
+        else:
+            os.environ["PYTHONWARNINGS"] = saved
 
 
 class Dask(Executor):

@@ -117,7 +117,8 @@ def state(camp, out=None):
         return "new", 0, None
     cases, done = plan(camp, out)
     tasks, total = units(camp, cases, done)
-    finished = not tasks and store.finished(out, subset=camp.subset is not None)
+    finished = (not tasks and store.finished(out, subset=camp.subset is not None)
+                and not store.missing_histories(camp, out))
     return ("complete" if finished else "partial"), len(done), total
 
 
@@ -212,6 +213,8 @@ def run(camp, out=None, jobs=1, backend="loky", scheduler=None, workers=None, pr
     t0 = time.perf_counter()
     try:
         cases = _rounds(camp, out, runner, cases, done)
+        # histories asked for after their passages were solved: those passages again, alone
+        runner.save_histories(cases, store.missing_histories(camp, out))
         if camp.en1991 is not None:
             runner.save_histories(cases, governing_samples(camp, store.read_chunks(
                 out / "chunks")))

@@ -61,6 +61,14 @@ def history_path(out, case_id, sample):
     return Path(out) / "histories" / f"case{int(case_id):06d}_sample{int(sample):06d}.parquet"
 
 
+def missing_histories(camp, out):
+    """The (case, sample) histories the campaign asks for that ``out`` has not saved (a
+    subset campaign's histories are not kept apart from its levels)."""
+    if camp.subset is not None:
+        return []
+    return [(c, s) for c, s in camp.histories if not history_path(out, c, s).exists()]
+
+
 def read_chunks(chunk_dir):
     """Every chunk of a directory as one table (empty when there is none)."""
     parts = [pd.read_parquet(f) for f in sorted(Path(chunk_dir).glob("*.parquet"))]
@@ -98,7 +106,7 @@ def check_owner(camp, out):
     except (OSError, ValueError) as exc:
         raise SpecError(f"{spec_file}: unreadable ({str(exc)[:80]}); use --fresh or another "
                         "--out") from None
-    if not isinstance(old, dict) or old.get("spec_hash") != camp.spec_hash:
+    if not isinstance(old, dict) or old.get("spec_hash") not in camp.spec_hashes:
         got = old.get("spec_hash", "?") if isinstance(old, dict) else "?"
         raise SpecError(f"{out} holds results of a different campaign (spec hash "
                         f"{str(got)[:12]}); use --fresh or another --out")
@@ -295,7 +303,7 @@ def open_store(directory, load):
     if not toml_file.exists():
         raise ResultsError(f"{d}: no campaign.toml (the copy of the campaign file)")
     camp = load(toml_file)
-    if camp.spec_hash != meta["spec_hash"]:
+    if meta["spec_hash"] not in camp.spec_hashes:
         raise ResultsError(f"{toml_file}: does not match {meta_file} (spec hash "
                          f"{camp.spec_hash[:12]} against {str(meta['spec_hash'])[:12]})")
     return Stored(d, runs, meta, camp, _history_files(d))
