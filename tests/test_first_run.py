@@ -2,7 +2,9 @@
 
 import io
 
-from vbi_mc.campaign import first_run, loader
+import pytest
+
+from vbi_mc.campaign import executors, first_run, loader, runner
 from vbi_mc.solve import precompile
 from vbi_mc.solve.kernel import variants
 
@@ -87,3 +89,23 @@ def test_a_solved_variant_is_ready_and_probing_compiles_nothing():
     before = dict(variants.run_chunk.stats.cache_misses)
     precompile.is_ready(8, 2)
     assert dict(variants.run_chunk.stats.cache_misses) == before
+
+
+def test_the_eta_counts_the_work_left_not_the_passages(monkeypatch):
+    # passages at half the speed take twice the steps: an ETA in passages alone reads the
+    # slow cases first as if every case were as slow
+    camp, cases = _campaign()
+    run = runner.Runner(camp, None, executors.Serial(), progress=True)
+    one = cases[cases.dx_m.isna()].iloc[0].to_dict()
+    slow, fast = dict(one, speed_kmh=200.0), dict(one, speed_kmh=400.0)
+    assert run.passage_work(slow) == pytest.approx(2 * run.passage_work(fast))
+    two = cases[cases.dx_m.notna()].iloc[0].to_dict()
+    assert run.passage_work(two) > run.passage_work(one)        # two trains, dx
+    clock = iter([0.0, 0.0, 0.0, 10.0])
+    monkeypatch.setattr(runner.time, "perf_counter", lambda: next(clock))
+    out = io.StringIO()
+    bar = runner.Progress(8, stream=out)
+    bar.update(0)                  # the clock starts
+    bar.queue(4.0)                 # e.g. one slow task (3 units) and one fast (1 unit)
+    bar.update(4, work=3.0)        # the slow one took 10 s: 1 unit left, 3.3 s
+    assert "4/8 passages" in out.getvalue() and "ETA 00:03" in out.getvalue()

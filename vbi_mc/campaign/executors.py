@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import os
 
-from vbi_mc.campaign.worker import run_task, tagged
+from vbi_mc.campaign.worker import run_task, started, tagged
 
 BACKENDS = ("loky", "dask")
 
@@ -20,6 +20,10 @@ class Executor:
 
     def map(self, args):
         raise NotImplementedError
+
+    def start(self):
+        """Have the workers up before the first task (the progress line's clock starts after:
+        a worker's start is not the work's rate)."""
 
     def close(self):
         pass
@@ -40,13 +44,25 @@ class Loky(Executor):
         self.jobs = jobs
 
     def map(self, args):
-        from joblib import Parallel, delayed, parallel_config
+        from joblib import Parallel, delayed
 
         me = os.getpid()
-        _start_quiet_resource_tracker()
-        with parallel_config(backend="loky", n_jobs=self.jobs, inner_max_num_threads=1):
+        with self._config():
             yield from Parallel(return_as="generator_unordered")(
                 delayed(tagged)(i, me, *a) for i, a in enumerate(args))
+
+    def start(self):
+        from joblib import Parallel, delayed
+
+        # one short task per worker: loky keeps the same workers for the tasks that follow
+        with self._config():
+            Parallel()(delayed(started)(0.2) for _ in range(self.jobs))
+
+    def _config(self):
+        from joblib import parallel_config
+
+        _start_quiet_resource_tracker()
+        return parallel_config(backend="loky", n_jobs=self.jobs, inner_max_num_threads=1)
 
 
 # After a SIGKILL of the campaign, loky's resource tracker (a process of its own) removes the

@@ -41,10 +41,11 @@ def wanted(camp, cases, passages):
     return [(w, t) for w in widths for t in tracks]
 
 
-def compile_step(camp, cases, passages, stream=sys.stderr, quiet=False):
+def compile_step(camp, cases, passages, stream=None, quiet=False):
     """Compile the variants the campaign needs that are not cached; returns the seconds spent
     (0.0 when nothing was missing). Finding out loads what is cached and compiles the smaller
     functions the step's setup calls, so the message comes as soon as that takes a while."""
+    stream = sys.stderr if stream is None else stream     # the stderr of the moment
     wanted_now = wanted(camp, cases, passages)
     if not wanted_now:
         return 0.0

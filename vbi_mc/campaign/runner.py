@@ -21,7 +21,7 @@ import pandas as pd
 from vbi_mc.assess import columns as colname
 from vbi_mc.assess import limits
 from vbi_mc.assess.codes import dynamic_analysis as dyn
-from vbi_mc.campaign import executors, store
+from vbi_mc.campaign import build, executors, first_run, store
 from vbi_mc.campaign.schema.values import SpecError, excerpt
 from vbi_mc.solve.modal import ModalBasis
 
@@ -38,16 +38,30 @@ class Progress:
         self.tty = hasattr(stream, "isatty") and stream.isatty()
         self.last_tenth = -1
         self.start = None
+        self.pending = self.worked = 0.0
 
-    def update(self, n):
+    def queue(self, work):
+        """Tasks of ``work`` (in `passage_work` units) are on their way."""
+        self.pending += work
+
+    def update(self, n, work=0.0):
+        """``n`` passages done, of ``work`` units. The ETA is the work still queued over the
+        rate at which work is done: passages of a slow speed or of two trains take longer, so
+        a rate in passages alone would misjudge what is left whenever the order mixes them."""
         if self.start is None:
             self.start = self.done + n   # what was already done does not count in the rate
             self.t0 = time.perf_counter()
         self.done += n
+        self.pending -= work
+        self.worked += work
         el = time.perf_counter() - self.t0
         new = self.done - self.start
         rate = new / el if el > 0 and new > 0 else 0.0
-        eta = (self.total - self.done) / rate if rate > 0 else math.inf
+        eta = math.inf
+        if self.worked > 0 and el > 0:
+            eta = max(self.pending, 0.0) / (self.worked / el)
+        elif rate > 0:
+            eta = (self.total - self.done) / rate
         eta_s = "--:--" if not math.isfinite(eta) else f"{int(eta) // 60:02d}:{int(eta) % 60:02d}"
         text = f"{self.done}/{self.total} passages  {rate:6.1f}/s  ETA {eta_s}"
         if self.tty:
@@ -129,6 +143,7 @@ class Runner:
         self.camp, self.out, self.executor = camp, out, executor
         self.progress = progress
         self.bar = None
+        self._bridge_length, self._train_lengths = None, {}
 
     def args(self, tasks, batch_size=None):
         size = self.camp.batch_size if batch_size is None else batch_size
@@ -138,15 +153,34 @@ class Runner:
         """Run tasks whose rows (and histories) are stored as they finish."""
         if self.progress and rows:
             if self.bar is None:
+                self.executor.start()
                 self.bar = Progress(total)
                 self.bar.update(done)
             self.bar.total = total
         if not tasks:
             return
+        work = [sum(len(item[1]) * self.passage_work(item[0]) for item in t) for t in tasks]
+        if self.bar and rows:
+            self.bar.queue(sum(work))
         for i, result in self.executor.map(self.args(tasks)):
             store.store_result(self.out, tasks[i], result, rows)
             if self.bar and rows:
-                self.bar.update(sum(len(item[1]) for item in tasks[i]))
+                self.bar.update(sum(len(item[1]) for item in tasks[i]), work[i])
+
+    def passage_work(self, case):
+        """A passage's cost in relative units: its duration (approach, bridge, train or trains
+        with dx, at the case's speed), which sets its number of steps."""
+        camp = self.camp
+        if self._bridge_length is None:
+            self._bridge_length = camp.bridge_of(case).length
+        label = case.get("train", camp.labels[0])
+        if label not in self._train_lengths:
+            self._train_lengths[label] = build.train(camp.train_spec_of(label), camp.path).length
+        length = camp.track.approach_m + self._bridge_length + self._train_lengths[label]
+        dx = float(case.get("dx_m", math.nan))
+        if camp.second is not None and not math.isnan(dx):
+            length += dx + self._train_lengths[label]
+        return length / max(float(case["speed_kmh"]) / 3.6, 1.0)
 
     def evaluate(self, case, u):
         """Rows of the passages of one case with Gaussian-amplitude profiles from the
@@ -209,6 +243,9 @@ def run(camp, out=None, jobs=1, backend="loky", scheduler=None, workers=None, pr
     store.prepare(camp, out, fresh)
     cases, done = plan(camp, out)
     resumed = len(done)
+    if scheduler is None:       # a remote cluster's workers compile in their own caches
+        _, total = units(camp, cases, done)
+        first_run.compile_step(camp, cases, total - resumed, quiet=not progress)
     runner = Runner(camp, out, executors.make(backend, jobs, scheduler, workers), progress)
     t0 = time.perf_counter()
     try:

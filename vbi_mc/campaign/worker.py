@@ -115,6 +115,12 @@ def watch_parent(pid, poll_s=0.5):
     threading.Thread(target=watch, name="vbi-mc campaign watch", daemon=True).start()
 
 
+def started(pause_s):
+    """A worker is up, with this module imported (a pause, so that each worker takes one)."""
+    time.sleep(pause_s)
+    return os.getpid()
+
+
 def tagged(i, campaign_pid, *args):
     """`run_task` in a worker watching the campaign process: (i, its result)."""
     watch_parent(campaign_pid)
