@@ -18,7 +18,7 @@ import scipy.stats.qmc
 
 from vbi_mc import seeds
 
-DESIGNS = ("grid_mc", "lhs", "sobol")
+DESIGNS = ("grid_mc", "lhs", "sobol", "nested")
 
 
 def from_standard_normal(u, distributions):
@@ -126,10 +126,12 @@ def design(variables, method="grid_mc", n=1, seed=0):
     ----------
     variables : sequence of Variable
         Grid variables are crossed (every combination); random ones are sampled.
-    method : {"grid_mc", "lhs", "sobol"}
+    method : {"grid_mc", "lhs", "sobol", "nested"}
         How the random variables are sampled, ``n`` points per grid cell: independent Monte
         Carlo draws, a Latin hypercube, or a scrambled Sobol sequence (n a power of two is
-        best). LHS and Sobol draw one set reused in every grid cell.
+        best). LHS and Sobol draw one set reused in every grid cell. ``"nested"`` draws n
+        independent realisations reused in every grid cell and numbers them (a
+        ``realisation`` column): the outer level of `vbi_mc.assess.reliability.life`.
     n : int
     seed : int
     """
@@ -141,6 +143,8 @@ def design(variables, method="grid_mc", n=1, seed=0):
     cells = list(itertools.product(*[v.values for v in grid])) or [()]
     if not rand:
         n = 1
+    if rand and method == "nested":
+        shared = np.column_stack([v.dist.rvs(size=n, random_state=rng) for v in rand])
     if rand and method in ("lhs", "sobol"):
         engine = (scipy.stats.qmc.LatinHypercube(d=len(rand), seed=rng) if method == "lhs"
                   else scipy.stats.qmc.Sobol(d=len(rand), scramble=True, seed=rng))
@@ -157,8 +161,9 @@ def design(variables, method="grid_mc", n=1, seed=0):
         for k in range(n):
             row = {v.name: val for v, val in zip(grid, cell, strict=True)}
             row.update({v.name: float(draws[k, j]) for j, v in enumerate(rand)})
-            rows.append(row)
-    frame = pd.DataFrame(rows, columns=[v.name for v in variables])
+            rows.append(row if method != "nested" else {**row, "realisation": k})
+    names = [v.name for v in variables] + (["realisation"] if method == "nested" else [])
+    frame = pd.DataFrame(rows, columns=names)
     frame.insert(0, "case_id", np.arange(len(frame)))
     return frame
 
