@@ -88,6 +88,18 @@ class SamplingTable(Table):
     profiles_per_case: Annotated[Integer, Field(ge=1, le=1_000_000)] = 1
     weights: WeightsTable | None = None
 
+    @model_validator(mode="after")
+    def _nested_per_passage(self):
+        # a nested design draws a distribution once per bridge realisation, for its whole life
+        for key in ("speeds_kmh", "dx_m"):
+            v = getattr(self, key)
+            if self.design == "nested" and isinstance(v, dict) and "dist" in v:
+                raise ValueError(f"{key} = {excerpt(v)}: with design = 'nested' a distribution "
+                                 "is drawn once per bridge realisation, but it changes from "
+                                 f"passage to passage: give a grid with [sampling.weights] "
+                                 f"{key} (the traffic's shares)")
+        return self
+
 
 UNCERTAIN = {
     # key in [uncertain] → (what it scales or sets, allowed range)
