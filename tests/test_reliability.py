@@ -219,7 +219,8 @@ def test_return_level_interval_covers_the_truth(kind, c):
     rng = np.random.default_rng(11)
     hits, width = 0, []
     for _ in range(40):
-        rows = reliability.tail_fit(dist.rvs(300, random_state=rng), kind, return_periods=[m])
+        rows = reliability.tail_fit(dist.rvs(300, random_state=rng), kind, return_periods=[m],
+                                    gof_samples=0)          # intervals only: no bootstrap
         r = rows[0]
         assert r["interval"] == "profile likelihood"
         assert r["return_low"] < r["return_level"] < r["return_high"]

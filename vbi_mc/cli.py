@@ -339,6 +339,13 @@ def cmd_summary(args):
     limits_cols = sorted(c for c in colname.utilisation_columns(runs) if runs[c].notna().any())
     tails = res.tails(limits_cols, intervals=args.intervals)
     written["summary_tails.csv"] = tails
+    poor = tails[tails.gof_ok.eq(False)].drop_duplicates([*design, "quantity"]) if len(
+        tails) else tails
+    if len(poor):
+        print(f"\ntail fits flagged (A² bootstrap p < {res.campaign.reliability.gof_level:g} "
+              "or a mixture): their return levels are not to be used")
+        print(poor[[*design, "quantity", "n", "fit", "gof_ad", "gof_ad_pvalue", "gof_ppcc",
+                    "gof_note"]].to_string(**fmt))
     if thresholds:
         q = res.probabilities(thresholds)
         written["summary_thresholds.csv"] = q

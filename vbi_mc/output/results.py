@@ -12,7 +12,7 @@ seed, spec hash, timings, the case table), ``campaign.toml`` (a copy of the camp
     res.design_columns            # ["model", "train", "speed_kmh", "dx_m", ...]: a case
     res.random_columns            # distributed parameters and track quality columns
     res.probabilities()           # per design case and check: P(exceed), interval, β, CoV
-    res.tails(["acc_B_max_m_s2"]) # per case: GEV fit, return levels with intervals
+    res.tails(["acc_B_max_m_s2"]) # per case: GEV fit, goodness of fit, return levels
     res.history(13, 0)            # DataFrame of one saved time history (case 13, sample 0)
     res.subset()                  # subset-simulation estimates per case and limit state
 
@@ -114,13 +114,20 @@ class Results(store.Stored):
         return self._per_year(reliability.pool(table, weights, self.design_columns,
                                                confidence))
 
-    def tails(self, columns, intervals=True):
-        """Per design case: extreme-value fits of peak columns with return-level intervals."""
+    def tails(self, columns, intervals=True, return_periods=reliability.RETURN_PERIODS,
+              gof_samples=None, kind="gev", seed=0):
+        """Per design case: extreme-value fits of peak columns with return-level intervals and
+        goodness of fit (`reliability.tail_table`): ``gof_ad_pvalue`` from at most
+        ``gof_samples`` bootstrap refits (default ``[reliability] gof_samples``, 99) and
+        ``gof_ok`` False below ``[reliability] gof_level`` (0.05), ``gof_note`` saying why.
+        ``return_periods`` in passages."""
         r = self.campaign.reliability
         return reliability.tail_table(
-            self.runs, columns, by=self.design_columns, intervals=intervals,
-            confidence=r.confidence, allow_extrapolation=r.allow_extrapolation,
-            max_extrapolation=r.max_extrapolation)
+            self.runs, columns, by=self.design_columns, kind=kind,
+            return_periods=return_periods, intervals=intervals, confidence=r.confidence,
+            allow_extrapolation=r.allow_extrapolation, max_extrapolation=r.max_extrapolation,
+            gof_samples=r.gof_samples if gof_samples is None else gof_samples,
+            gof_level=r.gof_level, seed=seed)
 
     def contact_validity(self):
         """Per design case: passages whose wheel force went to zero or below under a contact

@@ -7,10 +7,13 @@ subset simulation for rare exceedances.
 """
 
 from vbi_mc.assess.reliability.extremes import (
+    GOF_LEVEL,
+    GOF_SAMPLES,
     MAX_EXTRAPOLATION,
     MIN_FIT,
     RETURN_PERIODS,
     fit_extreme,
+    mixed_design,
     return_level,
     tail_fit,
     tail_table,
@@ -31,8 +34,9 @@ from vbi_mc.assess.reliability.probabilities import (
 )
 from vbi_mc.assess.reliability.tables import limit_table, peak_table, quantity_table
 
-__all__ = ["DESIGN_COLUMNS", "MAX_EXTRAPOLATION", "MIN_FIT", "POOL_METHODS", "RETURN_PERIODS",
-           "annual_probability", "case_table", "design_columns", "exceedance", "fit_extreme",
-           "limit_table", "limit_targets", "lognormal_band", "peak_table", "period_table",
-           "pool", "quantity_table", "random_input_columns", "return_level", "subset_row",
-           "tail_fit", "tail_table"]
+__all__ = ["DESIGN_COLUMNS", "GOF_LEVEL", "GOF_SAMPLES", "MAX_EXTRAPOLATION", "MIN_FIT",
+           "POOL_METHODS", "RETURN_PERIODS", "annual_probability", "case_table",
+           "design_columns", "exceedance", "fit_extreme", "limit_table", "limit_targets",
+           "lognormal_band", "mixed_design", "peak_table", "period_table", "pool",
+           "quantity_table", "random_input_columns", "return_level", "subset_row", "tail_fit",
+           "tail_table"]

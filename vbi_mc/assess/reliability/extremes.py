@@ -3,8 +3,13 @@
 Maximum-likelihood GEV (Coles 2001, Eq. 3.7, shape ξ; scipy's ``genextreme`` uses c = −ξ) or
 Gumbel fits per case. Goodness of fit: the Anderson-Darling statistic A² of the fitted
 distribution and the probability-plot correlation coefficient (Gringorten positions);
-optionally a parametric-bootstrap p-value of A² with the parameters refitted to every
-bootstrap sample (Stephens 1986: tabulated p-values do not hold for fitted parameters). Return
+a parametric-bootstrap p-value of A² with the parameters refitted to every bootstrap sample
+(Stephens 1986: tabulated p-values do not hold for fitted parameters), drawn sequentially
+(Besag & Clifford 1991, Biometrika 78: stop once `GOF_STOP` bootstrap statistics reach the
+observed one, p = h/l; otherwise p = (k + 1)/(L + 1) after all L), and a fit whose p-value is
+below `GOF_LEVEL` is flagged (``gof_ok`` False). A fit over rows of more than one design case
+(several speeds, trains, ...) is a mixture, not a sample of one distribution of extremes:
+`tail_table` refuses it unless ``allow_mixture=True``, and then flags it. Return
 levels z_m = F⁻¹(1 − 1/m) (exceeded on average once in m passages) carry profile-likelihood
 intervals (Coles 2001, Section 3.3.3): {z : 2(ℓ̂ − ℓ_p(z)) <= χ²₁(confidence)}. No return level
 is given for m beyond `MAX_EXTRAPOLATION` × n unless ``allow_extrapolation=True``, and then it
@@ -21,12 +26,20 @@ import scipy.optimize
 import scipy.stats
 
 from vbi_mc import seeds
-from vbi_mc.assess.reliability.probabilities import design_groups
+from vbi_mc.assess.reliability.probabilities import (
+    DESIGN_COLUMNS,
+    by_list,
+    design_columns,
+    design_groups,
+)
 
 RETURN_PERIODS = (100, 10_000, 1_000_000)
 MAX_EXTRAPOLATION = 10      # return periods up to this multiple of the sample size
 MIN_FIT = 30                # fewer peaks than this give no extreme-value fit
 MAX_SHAPE = 0.5             # |c| beyond this is not trusted: the Gumbel fit is used instead
+GOF_LEVEL = 0.05            # a fit whose A² bootstrap p-value is below this is flagged
+GOF_SAMPLES = 99            # bootstrap samples of the A² p-value (at most; see GOF_STOP)
+GOF_STOP = 10               # Besag-Clifford: stop once this many bootstrap A² reach the data's
 
 
 _EULER = 0.5772156649015329
@@ -187,22 +200,39 @@ def _ppcc(x, dist):
 
 
 def _ad_pvalue(x, fit, samples, seed):
-    """Parametric-bootstrap p-value of A², refitting every bootstrap sample (same family)."""
+    """Sequential parametric-bootstrap p-value of A², refitting every bootstrap sample.
+
+    Besag & Clifford (1991): a good fit reaches `GOF_STOP` bootstrap statistics at least as
+    large as the data's after a few draws, so only a poor fit costs all ``samples`` refits.
+    """
     dist = frozen(fit)
     a2 = _anderson_darling(x, dist)
     rng = seeds.generator(seed)
     kind = "gev" if fit[0] == "gev" else "gumbel"
     hits = 0
-    for _ in range(samples):
+    for drawn in range(1, samples + 1):
         xb = dist.rvs(size=x.size, random_state=rng)
         fb = fit_extreme(xb, kind)
         hits += fb is not None and _anderson_darling(xb, frozen(fb)) >= a2
+        if hits >= GOF_STOP:
+            return hits / drawn
     return (1 + hits) / (samples + 1)
+
+
+def _verdict(pvalue, level, mixture):
+    """(gof_ok, gof_note) of a fit: False below the level or over a mixture, None untested."""
+    if mixture:
+        return False, f"mixture of design cases ({mixture}): not one distribution of extremes"
+    if not math.isfinite(pvalue):
+        return None, "goodness of fit not tested (gof_samples = 0)"
+    if pvalue < level:
+        return False, f"poor fit: A² bootstrap p = {pvalue:.3g} < {level:g}"
+    return True, ""
 
 
 def tail_fit(peaks, kind="gev", return_periods=RETURN_PERIODS, confidence=0.95,
              intervals=True, allow_extrapolation=False, max_extrapolation=MAX_EXTRAPOLATION,
-             gof_samples=0, seed=0):
+             gof_samples=GOF_SAMPLES, seed=0, gof_level=GOF_LEVEL, mixture=""):
     """Extreme-value fit of one case's peaks with return levels, intervals and fit quality.
 
     Parameters
@@ -219,23 +249,30 @@ def tail_fit(peaks, kind="gev", return_periods=RETURN_PERIODS, confidence=0.95,
     allow_extrapolation : bool
         Give return levels for m > ``max_extrapolation`` × n too, marked ``extrapolated``.
     gof_samples : int
-        Bootstrap samples for the A² p-value (0: none, NaN); 99-199 is usual, each a refit.
+        At most this many bootstrap samples for the A² p-value, each a refit (sequential: a
+        good fit stops after about `GOF_STOP`/p); 0: none, p NaN and ``gof_ok`` None.
     seed : int
         Of the bootstrap.
+    gof_level : float
+        A fit whose A² p-value is below it has ``gof_ok`` False and says so in ``gof_note``.
+    mixture : str
+        What varies among the peaks when they span several design cases (`tail_table`
+        passes it): the fit is then flagged whatever its p-value.
 
     Returns
     -------
     list of dict
         One per return period: n, fit, estimation ("maximum likelihood"), shape_c, xi, loc,
-        scale, gof_ad, gof_ad_pvalue, gof_ppcc, return_period, return_level, return_low,
-        return_high, interval ("profile likelihood" or ""), extrapolated, note.
+        scale, gof_ad, gof_ad_pvalue, gof_ppcc, gof_ok (True, False or None: untested),
+        gof_note, return_period, return_level, return_low, return_high, interval ("profile
+        likelihood" or ""), extrapolated, note.
     """
     x = _prepare(peaks)
     fit = fit_extreme(x, kind) if x is not None else None
     n = 0 if x is None else int(x.size)
     head = dict(n=n, fit=None if fit is None else fit[0], estimation="maximum likelihood",
                 shape_c=math.nan, xi=math.nan, loc=math.nan, scale=math.nan, gof_ad=math.nan,
-                gof_ad_pvalue=math.nan, gof_ppcc=math.nan)
+                gof_ad_pvalue=math.nan, gof_ppcc=math.nan, gof_ok=None, gof_note="")
     if fit is None:
         return [dict(head, return_period=m, return_level=math.nan, return_low=math.nan,
                      return_high=math.nan, interval="", extrapolated=False,
@@ -246,6 +283,7 @@ def tail_fit(peaks, kind="gev", return_periods=RETURN_PERIODS, confidence=0.95,
                 gof_ad=_anderson_darling(x, dist), gof_ppcc=_ppcc(x, dist))
     if gof_samples:
         head["gof_ad_pvalue"] = _ad_pvalue(x, fit, int(gof_samples), seed)
+    head["gof_ok"], head["gof_note"] = _verdict(head["gof_ad_pvalue"], gof_level, mixture)
     z, centre, spread = _standardise(x)
     params = np.array([(fit[2] - centre) / spread, math.log(fit[3] / spread), -fit[1]])
     nll_min = _nll(params, z)
@@ -270,9 +308,28 @@ def tail_fit(peaks, kind="gev", return_periods=RETURN_PERIODS, confidence=0.95,
     return rows
 
 
+def mixed_design(runs, by, candidates=DESIGN_COLUMNS):
+    """What makes the groups of ``by`` mixtures of design cases: '' when nothing does.
+
+    A design column (of ``candidates``) left out of ``by`` that takes more than one value
+    within a group, e.g. 'speed_kmh: 8 values' for a table of eight speeds fitted as one.
+    """
+    cols = by_list(by)
+    mixed = []
+    for c in candidates:
+        if c in cols or c not in runs:
+            continue
+        counts = (runs.groupby(cols, dropna=False)[c].nunique(dropna=False) if cols
+                  else pd.Series([runs[c].nunique(dropna=False)]))
+        if counts.max() > 1:
+            mixed.append(f"{c}: {int(counts.max())} values")
+    return ", ".join(mixed)
+
+
 def tail_table(runs, columns, by=None, kind="gev", return_periods=RETURN_PERIODS,
-               confidence=0.95, intervals=True, allow_extrapolation=False, gof_samples=0,
-               seed=0, max_extrapolation=MAX_EXTRAPOLATION):
+               confidence=0.95, intervals=True, allow_extrapolation=False,
+               gof_samples=GOF_SAMPLES, seed=0, max_extrapolation=MAX_EXTRAPOLATION,
+               gof_level=GOF_LEVEL, allow_mixture=False):
     """`tail_fit` of chosen columns per design case: one row per case, column, return period.
 
     Parameters
@@ -282,17 +339,29 @@ def tail_table(runs, columns, by=None, kind="gev", return_periods=RETURN_PERIODS
         Peak quantities (e.g. ``limit_<key>_utilisation``, ``acc_B_max_m_s2``).
     by : sequence of str, optional
         Design columns; None fits the whole table as one sample (only right for one case).
+    allow_mixture : bool
+        A group whose rows span several design cases (a usual design column, `DESIGN_COLUMNS`,
+        left out of ``by`` varies in it) is refused with a ValueError unless True; then it is
+        fitted and flagged (``gof_ok`` False, ``gof_note`` naming what varies).
     Other parameters: see `tail_fit`.
     """
     missing = [c for c in columns if c not in runs]
     if missing:
         raise ValueError(f"column(s) {missing} are not columns of the results")
+    mixture = mixed_design(runs, by)
+    if mixture and not allow_mixture:
+        raise ValueError(
+            f"tail fit over a mixture of design cases ({mixture}, by={by_list(by)}): the peaks "
+            f"of different cases are not one distribution of extremes; fit per case with by="
+            f"{design_columns(runs)} (Results.tails does), or allow_mixture=True to fit it "
+            "anyway, flagged")
     rows = []
     for key, frame in design_groups(runs, by):
         for col in columns:
             for r in tail_fit(frame[col].to_numpy(dtype=float), kind, return_periods,
                               confidence, intervals, allow_extrapolation, max_extrapolation,
-                              gof_samples=gof_samples, seed=seed):
+                              gof_samples=gof_samples, seed=seed, gof_level=gof_level,
+                              mixture=mixture):
                 rows.append({**key, "quantity": col, **r})
     return pd.DataFrame(rows)
 

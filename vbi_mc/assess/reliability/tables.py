@@ -1,7 +1,10 @@
 """Per-design-case tables that combine the exceedance statistics with the extreme-value tails.
 
 `limit_table` (every code check), `quantity_table` (chosen quantities above chosen thresholds)
-and `peak_table` (the distribution of every peak quantity).
+and `peak_table` (the distribution of every peak quantity). Their fitted tails carry no
+goodness of fit (`tail_table` does); a table whose ``by`` leaves a varying design column out
+(several speeds fitted as one) is a mixture, and its ``fit_note`` says so: these tables still
+give it (their callers pass ``by=None`` for one pooled row), where `tail_table` refuses it.
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ from vbi_mc.assess.reliability.extremes import (
     fit_extreme,
     frozen,
     guarded_levels,
+    mixed_design,
 )
 from vbi_mc.assess.reliability.probabilities import (
     by_list,
@@ -26,6 +30,11 @@ from vbi_mc.assess.reliability.probabilities import (
     limit_targets,
     norm_key,
 )
+
+
+def _fit_note(runs, by):
+    mixture = mixed_design(runs, by)
+    return f"mixture of design cases ({mixture}): fit not trusted" if mixture else ""
 
 
 def limit_table(runs, design="grid_mc", confidence=0.95, method="exact", target_cov=0.1,
@@ -59,6 +68,7 @@ def limit_table(runs, design="grid_mc", confidence=0.95, method="exact", target_
     note = ("" if design == "grid_mc" else
             f"binomial interval assumes independent samples; not valid for a {design} design")
     frames = dict(frame_key(k, f) for k, f in design_groups(runs, by))
+    fit_note = _fit_note(runs, by)
     rows = []
     for row in stats.to_dict("records"):
         key = tuple(row[c] for c in by_list(by))
@@ -67,7 +77,7 @@ def limit_table(runs, design="grid_mc", confidence=0.95, method="exact", target_
         row.update(limit=colname.limit_key(row["quantity"]),
                    max_utilisation=row["value"],
                    **{f"utilisation_return_{m}": v for m, v in levels.items()},
-                   interval_note=note)
+                   interval_note=note, fit_note=fit_note)
         rows.append(row)
     table = pd.DataFrame(rows)
     table.attrs["design_columns"] = by_list(by)
@@ -94,6 +104,7 @@ def quantity_table(runs, thresholds, confidence=0.95, method="exact", target_cov
     stats = case_table(runs, by_list(by), thresholds, random_columns, confidence, method,
                        target_cov)
     frames = dict(frame_key(k, f) for k, f in design_groups(runs, by))
+    fit_note = _fit_note(runs, by)
     rows = []
     for row in stats.to_dict("records"):
         key = tuple(row[c] for c in by_list(by))
@@ -102,7 +113,8 @@ def quantity_table(runs, thresholds, confidence=0.95, method="exact", target_cov
         tail = math.nan if fit is None else float(frozen(fit).sf(row["threshold"]))
         beyond = tail < 1.0 / (MAX_EXTRAPOLATION * max(1, np.isfinite(x).sum()))
         row.update(max=row["value"], p_fitted=tail if (allow_extrapolation or not beyond)
-                   else math.nan, p_fitted_extrapolated=bool(beyond and allow_extrapolation))
+                   else math.nan, p_fitted_extrapolated=bool(beyond and allow_extrapolation),
+                   fit_note=fit_note)
         rows.append(row)
     table = pd.DataFrame(rows)
     table.attrs["design_columns"] = by_list(by)
@@ -116,6 +128,7 @@ def peak_table(runs, kind="gev", by=None, allow_extrapolation=False):
     `tail_table` for intervals and goodness of fit.
     """
     rows = []
+    fit_note = _fit_note(runs, by)
     for key, frame in design_groups(runs, by):
         for c in frame.columns:
             if not c.startswith(colname.PEAK_PREFIXES):
@@ -130,7 +143,7 @@ def peak_table(runs, kind="gev", by=None, allow_extrapolation=False):
                        max=float(np.nanmax(x)), fit=None if fit is None else fit[0],
                        shape_c=None if fit is None else fit[1],
                        loc=None if fit is None else fit[2],
-                       scale=None if fit is None else fit[3])
+                       scale=None if fit is None else fit[3], fit_note=fit_note)
             levels = guarded_levels(fit, row["n"], allow_extrapolation)
             row.update({f"return_{m}": v for m, v in levels.items()})
             rows.append(row)

@@ -275,6 +275,9 @@ DOCS = {
         "interval": ("'exact' or 'wilson'", "the binomial interval"),
         "max_extrapolation": (">= 1", "no return level beyond this × a case's passages"),
         "allow_extrapolation": ("true or false", "give them anyway, marked extrapolated"),
+        "gof_samples": ("0 to 9999", "at most this many bootstrap refits for a tail fit's "
+                        "Anderson-Darling p-value (0: untested)"),
+        "gof_level": ("0 < level < 0.5", "a tail fit whose A² p-value is below it is flagged"),
     },
 }
 # defaults that are not the schema's (its keys are optional and default to the model's values)

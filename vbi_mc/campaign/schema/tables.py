@@ -278,6 +278,8 @@ class ReliabilityTable(Table):
     interval: Literal["exact", "wilson"] = "exact"
     max_extrapolation: Annotated[float, Strict(), Field(ge=1, le=1e6, allow_inf_nan=False)] = 10.0
     allow_extrapolation: Annotated[bool, Strict()] = False
+    gof_samples: Annotated[Integer, Field(ge=0, le=9999)] = 99
+    gof_level: Annotated[float, Strict(), Field(gt=0.0, lt=0.5, allow_inf_nan=False)] = 0.05
 
 
 class CampaignFile(Table):

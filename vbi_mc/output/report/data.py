@@ -159,7 +159,8 @@ class ReportData:
         opts = self.camp.reliability
         return pd.DataFrame(reliability.tail_fit(
             values, confidence=opts.confidence, allow_extrapolation=opts.allow_extrapolation,
-            max_extrapolation=opts.max_extrapolation))
+            max_extrapolation=opts.max_extrapolation, gof_samples=opts.gof_samples,
+            gof_level=opts.gof_level))
 
     # ----------------------------------------------------------------- EN 1991-2
     def resonance_speeds(self, train, bridge):

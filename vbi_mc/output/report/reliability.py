@@ -60,7 +60,8 @@ def tails(data):
         head = fits.iloc[0]
         row = {"check": colname.limit_id(lim), "design case": data.label(worst),
                "passages": int(head.n), "fit": head.fit, "A² (-)": head.gof_ad,
-               "PPCC (-)": head.gof_ppcc}
+               "A² p (-)": head.gof_ad_pvalue, "PPCC (-)": head.gof_ppcc,
+               "goodness of fit": _verdict(head)}
         for _, f in fits.iterrows():
             name = f"utilisation, 1 in {int(f.return_period):.0e}".replace("e+0", "e")
             if np.isfinite(f.return_level):
@@ -77,14 +78,24 @@ def tails(data):
     ax.set_xlim(left=0)
     ax.grid(alpha=0.3, which="both")
     legend_right(fig, [ax], fontsize=6)
-    m = data.camp.reliability.max_extrapolation
+    opts = data.camp.reliability
+    m = opts.max_extrapolation
     return [Figure("exceedance", "Empirical exceedance curves of each check's utilisation in "
                    "its governing design case (the case with the largest utilisation).", fig),
             Table("tails", f"Extreme-value fits (maximum likelihood; A²: Anderson-Darling, "
-                  f"PPCC: probability-plot correlation) of each check's governing design case "
-                  f"with profile-likelihood 95 % intervals of the return levels; no level is "
-                  f"given beyond {m:g} × the passages of the case ('not given': [reliability] "
-                  "allow_extrapolation = true gives it, marked).", pd.DataFrame(rows))]
+                  f"its p from at most {opts.gof_samples} parametric-bootstrap refits, a fit "
+                  f"with p < {opts.gof_level:g} marked 'poor fit: do not use its return "
+                  f"levels'; PPCC: probability-plot correlation) of each check's governing "
+                  f"design case with profile-likelihood 95 % intervals of the return levels; "
+                  f"no level is given beyond {m:g} × the passages of the case ('not given': "
+                  "[reliability] allow_extrapolation = true gives it, marked).",
+                  pd.DataFrame(rows))]
+
+
+def _verdict(head):
+    if head.gof_ok is None or pd.isna(head.gof_ok):
+        return "not tested"
+    return "ok" if head.gof_ok else "poor fit: do not use its return levels"
 
 
 def subset(data):
