@@ -58,10 +58,18 @@ def main():
         if c not in ref:
             continue
         row = []
+        # a time of lost contact is 0 where the wheels stay on: its change is printed in ms
+        absolute = c.endswith("_time_max_s")
         for dt in (1e-3, rule.dt):
             a, b = tables[dt][c].to_numpy(float), ref[c].to_numpy(float)
+            if absolute:
+                row.append(np.max(np.abs(a - b)))
+                continue
             scale = load if c == colname.CONTACT_FORCE_MIN else np.maximum(np.abs(b), 1e-300)
             row.append(np.max(np.abs(a - b) / scale))
+        if absolute:
+            print(f"{c + ' (ms)':28s} {1e3 * row[0]:9.3f}  {1e3 * row[1]:9.3f}")
+            continue
         unit = " (/ Q)" if c == colname.CONTACT_FORCE_MIN else ""
         print(f"{c + unit:28s} {100 * row[0]:9.3f}% {100 * row[1]:9.3f}%")
     print(f"solve time: rule / 1 ms = {seconds[rule.dt] / seconds[1e-3]:.2f} "
