@@ -15,6 +15,7 @@ seed, spec hash, timings, the case table), ``campaign.toml`` (a copy of the camp
     res.tails(["acc_B_max_m_s2"]) # per case: GEV fit, goodness of fit, return levels
     res.history(13, 0)            # DataFrame of one saved time history (case 13, sample 0)
     res.subset()                  # subset-simulation estimates per case and limit state
+    res.life()                    # per detail: P(D_life > 1) over the design life, β, D_life
 
 Every probability, interval and tail fit is per design case (conditional on the design
 variables); a pooled figure needs the campaign's weights (`pooled`), and never crosses models.
@@ -29,7 +30,7 @@ import pandas as pd
 
 from vbi_mc.assess import columns as colname
 from vbi_mc.assess import reliability
-from vbi_mc.campaign import store
+from vbi_mc.campaign import design_life, store
 from vbi_mc.campaign.loader import load
 from vbi_mc.campaign.store import ResultsError
 
@@ -159,6 +160,22 @@ class Results(store.Stored):
         table["law"] = law
         table["remedy"] = np.where(table.exceeded > 0, remedy, "")
         return table
+
+    def life(self):
+        """Design-life fatigue reliability per design group and detail (and "any detail"):
+        R realisations, P(D_life > 1) with the interval of both the realisations and each
+        one's inner error (``p_low``, ``p_high``; ``p_low_outer``, ``p_high_outer`` the
+        realisations alone), β, and the quantiles of D_life (`vbi_mc.campaign.design_life`,
+        `vbi_mc.assess.reliability.life`)."""
+        return design_life.summary(self.campaign, self.runs, self.life_realisations())
+
+    def life_realisations(self):
+        """One row per design group, realisation and detail: the outer variables' values,
+        Ê[D | r] per passage over the traffic with its standard error, and D_life."""
+        try:
+            return design_life.realisations(self.campaign, self.runs)
+        except ValueError as exc:
+            raise ResultsError(f"{self.dir}: {exc}") from None
 
     def subset(self):
         """Subset-simulation estimates per design case and limit state, or None."""
