@@ -131,7 +131,10 @@ def test_results_table_meta_and_histories(reference):
     assert runs.defl_C_max_m.nunique() == 10                     # every profile differs
     meta = json.loads((out / "meta.json").read_text())
     assert meta["n_passages"] == 10 and meta["seed"] == 11 and len(meta["spec_hash"]) == 64
-    assert {"vbi_mc", "numpy", "scipy"} <= set(meta["versions"])
+    assert {"vbi_mc", "numpy", "scipy", "numba", "llvmlite", "rainflow", "pydantic",
+            "fpdf2", "joblib"} <= set(meta["versions"])
+    assert "dask" not in meta["versions"] and meta["backend"] == "loky"
+    assert meta["hardware"]["cores"] >= 1 and "source" in meta     # None outside a checkout
     deck_filter = meta["modes"]["deck_filter"]                   # EN 1990's f_max, passed flat
     assert deck_filter["gain_at_f_max"] >= 0.99 and deck_filter["gain_at_2_f_max"] <= 0.1
     assert "order 8" in deck_filter["filter"] and deck_filter["f_max_hz"] >= 30.0
@@ -166,6 +169,9 @@ def test_dask_local_cluster_gives_the_identical_table(reference, tmp_path):
     out = campaign.run(campaign.load(path), out=tmp_path / "r", backend="dask", workers=2,
                        progress=False)
     _same(pd.read_parquet(out / "runs.parquet"), runs)
+    meta = json.loads((out / "meta.json").read_text())      # where it ran, not just jobs
+    assert meta["scheduler"].startswith("tcp://") and meta["cluster"] == "local"
+    assert meta["dask_workers"] == 2 and "distributed" in meta["versions"]
 
 
 def test_killed_run_resumes_to_the_identical_table(reference, tmp_path):

@@ -28,6 +28,10 @@ class Executor:
     def close(self):
         pass
 
+    def describe(self):
+        """Where the tasks ran, for meta.json (after `close` too)."""
+        return {}
+
 
 class Serial(Executor):
     """One after another in this process (``--jobs 1``)."""
@@ -104,7 +108,15 @@ class Dask(Executor):
                 self.client = Client(self.cluster)
             else:
                 self.client = Client(self.scheduler)
+            # kept now: after close the client no longer knows its scheduler
+            info = self.client.scheduler_info()
+            self.seen = {"scheduler": self.client.scheduler.address,
+                         "cluster": "local" if self.scheduler is None else "remote",
+                         "dask_workers": len(info.get("workers", {}))}
         return self.client
+
+    def describe(self):
+        return dict(getattr(self, "seen", None) or {"scheduler": self.scheduler})
 
     def map(self, args):
         from dask.distributed import as_completed

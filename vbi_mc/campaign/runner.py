@@ -263,7 +263,8 @@ def run(camp, out=None, jobs=1, backend="loky", scheduler=None, workers=None, pr
         runner.close()
     wall = time.perf_counter() - t0
     runs = store.gather(out)
-    info = {"backend": backend, "jobs": jobs, "workers": workers}
+    info = {"backend": backend, "jobs": jobs, "workers": workers,
+            **runner.executor.describe()}
     if camp.subset is not None:
         sub = store.read_subset(out)
         info["subset_passages"] = int(sub.n.sum()) if sub is not None else 0

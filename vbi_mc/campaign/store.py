@@ -19,15 +19,13 @@ from __future__ import annotations
 
 import json
 import os
-import platform
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
-from vbi_mc import __version__
+from vbi_mc.campaign import provenance
 from vbi_mc.campaign.schema.values import SpecError
 
 
@@ -152,10 +150,8 @@ def store_result(out, items, result, rows=True):
 
 
 def write_meta(camp, out, runs, cases, wall, resumed, run_info, modes):
-    """``meta.json``: what produced the table, how long it took, the case table."""
-    import pyarrow
-    import scipy
-
+    """``meta.json``: what produced the table (versions, commit, backend, hardware), how long
+    it took, the case table."""
     new = len(runs) - resumed
     meta = {
         "campaign": camp.name, "spec_hash": camp.spec_hash, "seed": camp.seed,
@@ -168,9 +164,8 @@ def write_meta(camp, out, runs, cases, wall, resumed, run_info, modes):
         "resumed_passages": int(resumed), "wall_s": round(wall, 3),
         "passages_per_s": round(new / wall, 3) if wall > 0 and new > 0 else None,
         "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-        "versions": {"vbi_mc": __version__, "python": platform.python_version(),
-                     "numpy": np.__version__, "scipy": scipy.__version__,
-                     "pandas": pd.__version__, "pyarrow": pyarrow.__version__},
+        "versions": provenance.versions(run_info.get("backend", "loky")),
+        "source": provenance.source(), "hardware": provenance.hardware(),
         "bridge": camp.bridge.model_dump(exclude_unset=True),
         "train": _train_dict(camp.trains[0][1]),
         "second_train": None if camp.second is None else _train_dict(camp.second),

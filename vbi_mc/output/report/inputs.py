@@ -73,11 +73,29 @@ def provenance(data):
         ("wall time of the run that produced the table (s)", m.get("wall_s")),
         ("passages resumed from an earlier run", m.get("resumed_passages", 0)),
         ("versions", ", ".join(f"{k} {v}" for k, v in m.get("versions", {}).items())),
+        *_where(m),
         ("report by", f"vbi_mc {__version__}"),
     ]
     rows += [("default applied", note) for note in c.notes]
     return Table("provenance", "Inputs and provenance.",
                  pd.DataFrame(rows, columns=["item", "value"]))
+
+
+def _where(meta):
+    """The commit, the backend and the machine of the run (meta.json; older runs: absent)."""
+    src, hw = meta.get("source"), meta.get("hardware")
+    rows = [("source", "not a git checkout of vbi-mc (an installed package)" if not src else
+             f"commit {src['commit'][:12]}" + (" with uncommitted changes" if src["dirty"]
+                                                else ""))] if "source" in meta else []
+    if "backend" in meta:
+        where = meta.get("scheduler")
+        rows.append(("backend", f"{meta['backend']}, jobs {meta.get('jobs')}"
+                     + (f", scheduler {where} ({meta.get('cluster', '?')}, "
+                        f"{meta.get('dask_workers', '?')} workers)" if where else "")))
+    if hw:
+        rows.append(("hardware", f"{hw['cpu']}, {hw['cores']} cores, {hw['memory_gib']} GiB, "
+                     f"{hw['os']}"))
+    return rows
 
 
 def _time_step(rule):
