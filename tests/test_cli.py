@@ -122,6 +122,14 @@ def test_converge_reaches_the_cases_of_the_refinement_rounds(capsys, tmp_path):
     assert code == 2 and f"cases 0..{last} with the refinement rounds in {out}" in err
 
 
+def test_refinement_rounds_are_labelled_in_the_progress_output(capsys, tmp_path):
+    path, out = small_sweep(tmp_path), tmp_path / "r"
+    code, _, err = run(capsys, "run", str(path), "--out", str(out), "--jobs", "1")
+    assert code == 0
+    assert "refinement round 1: " in err and "speeds added around the response peaks" in err
+    assert "round 1: " in err.split("refinement round 1: ", 1)[1]      # on the progress line
+
+
 def test_modes_lists_resonances_in_the_campaigns_own_speed_range(capsys, tmp_path):
     path = small_sweep(tmp_path)          # speeds 300 .. 1.2 x 300 km/h
     code, out, _ = run(capsys, "modes", "--bridge", str(path), "-n", "2")

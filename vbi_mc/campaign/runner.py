@@ -39,6 +39,7 @@ class Progress:
         self.last_tenth = -1
         self.start = None
         self.pending = self.worked = 0.0
+        self.label = ""            # e.g. "round 2: " while a refinement round runs
 
     def queue(self, work):
         """Tasks of ``work`` (in `passage_work` units) are on their way."""
@@ -63,7 +64,7 @@ class Progress:
         elif rate > 0:
             eta = (self.total - self.done) / rate
         eta_s = "--:--" if not math.isfinite(eta) else f"{int(eta) // 60:02d}:{int(eta) % 60:02d}"
-        text = f"{self.done}/{self.total} passages  {rate:6.1f}/s  ETA {eta_s}"
+        text = f"{self.label}{self.done}/{self.total} passages  {rate:6.1f}/s  ETA {eta_s}"
         if self.tty:
             bar = "#" * int(30 * self.done / max(self.total, 1))
             self.stream.write(f"\r[{bar:<30}] {text} ")
@@ -166,6 +167,20 @@ class Runner:
             store.store_result(self.out, tasks[i], result, rows)
             if self.bar and rows:
                 self.bar.update(sum(len(item[1]) for item in tasks[i]), work[i])
+
+    def announce_round(self, new):
+        """Say what a refinement round of an EN 1991-2 sweep adds, before its passages run."""
+        k = int(new["round"].max())
+        if self.bar is not None:
+            self.bar.label = f"round {k}: "
+            self.bar.last_tenth = -1       # a line for the round's first passages
+        if not self.progress:
+            return
+        speeds = new.speed_kmh
+        sys.stderr.write(f"refinement round {k}: {len(new)} passages at speeds added around "
+                         f"the response peaks ({speeds.min():.1f}-{speeds.max():.1f} km/h, "
+                         f"{new.train.nunique()} trains)\n")
+        sys.stderr.flush()
 
     def passage_work(self, case):
         """A passage's cost in relative units: its duration (approach, bridge, train or trains
@@ -284,6 +299,7 @@ def _rounds(camp, out, runner, cases, done):
         new = camp.refined_cases(cases, store.read_chunks(chunks))
         if new.empty:
             break
+        runner.announce_round(new)
         cases = pd.concat([cases, new], ignore_index=True)
     return cases
 
