@@ -7,6 +7,7 @@ that `vbi_mc.assess.columns` names (each with its unit).
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -14,19 +15,21 @@ import pandas as pd
 
 from vbi_mc.assess import columns as colname
 from vbi_mc.assess import fatigue, limits
+from vbi_mc.model.bridge import Bridge
 from vbi_mc.solve.response import PointStore, channel
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False)
 class Detail:
-    """A fatigue detail: a point, a height in the section, a steel's S-N curve.
+    """A fatigue detail: a point, a fibre of the section, a steel's S-N curve.
 
     Parameters
     ----------
     name : str
     point : str or float
-    height : float or str
-        Height in m above the centroid ("top"/"bottom" for the fibres).
+    fibre : float or str
+        As `Response.stress`'s ``fibre``: "top"/"bottom", or a height in m above the centroid
+        (the campaign file's ``height_m``). ``height`` is its former name, still read.
     curve : str or SNCurve
     modular_ratio : float or None
         E_s/E_c for steel bonded in the concrete (stress = n·σ_c); None for the girder stress
@@ -35,20 +38,40 @@ class Detail:
 
     name: str
     point: object
-    height: object
+    fibre: object
     curve: object
     modular_ratio: float | None = None
 
+    def __init__(self, name, point, fibre="bottom", curve="EN1993:71", modular_ratio=None, *,
+                 height=None):
+        if height is not None:
+            warnings.warn("Detail(height=...) is Detail(fibre=...) now, the name Response.stress "
+                          "uses", DeprecationWarning, stacklevel=2)
+            fibre = height
+        for key, value in (("name", name), ("point", point), ("fibre", fibre),
+                           ("curve", curve), ("modular_ratio", modular_ratio)):
+            object.__setattr__(self, key, value)      # frozen: set once, here
+
+    @property
+    def height(self):
+        """The former name of `fibre`."""
+        return self.fibre
+
     def stress(self, res):
-        s = res.stress(self.point, self.height)
+        s = res.stress(self.point, self.fibre)
         return s if self.modular_ratio is None else fatigue.steel_stress(s, self.modular_ratio)
 
 
 def detail_stress_from_fibres(detail, section, top, bottom):
     """A detail's stress from the top and bottom fibre stresses of its section (bending stress
-    is linear over the depth), times the modular ratio for steel bonded in concrete."""
-    y = {"top": section.y_top, "bottom": -section.y_bottom}.get(detail.height, detail.height)
+    is linear over the depth in the units of the section's reference material; a composite
+    section's fibres are each in their own material), times the modular ratio for steel bonded
+    in concrete."""
+    if section.composition is not None:
+        top, bottom = top / section.stress_factor("top"), bottom / section.stress_factor("bottom")
+    y = Bridge.fibre_height(detail.height, section)
     s = bottom + (top - bottom) * (y + section.y_bottom) / (section.y_top + section.y_bottom)
+    s = s * section.stress_factor(detail.height) if section.composition is not None else s
     return s if detail.modular_ratio is None else detail.modular_ratio * s
 
 
@@ -88,7 +111,7 @@ def channels_needed(bridge, points, details=(), histories_at=()):
         peaks += [channel(bridge, "deflection", p, t) for t in tracks]
         peaks += [channel(bridge, "torsion", p)]
         peaks += [channel(bridge, "stress", p, f) for f in ("top", "bottom")]
-    hists += [channel(bridge, "stress", d.point, d.height) for d in details]
+    hists += [channel(bridge, "stress", d.point, d.fibre) for d in details]
     if histories_at:
         hists += PointStore.at_points(bridge, histories_at).histories
     return PointStore(bridge, peaks=peaks, histories=hists)

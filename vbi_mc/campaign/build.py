@@ -16,6 +16,7 @@ import numpy as np
 from vbi_mc import seeds
 from vbi_mc.assess.codes import dynamic_analysis as dyn
 from vbi_mc.campaign.schema import BridgeTable, TrainFields
+from vbi_mc.campaign.schema import sections as section_tables
 from vbi_mc.excitation import psd, track
 from vbi_mc.model import bridges, trains
 from vbi_mc.model.bridge import Bridge, Section
@@ -83,11 +84,19 @@ def _bridge(table_json, damping=None, e_factor=1.0, rho_factor=1.0, nsm=0.0):
         return make(damping_ratio=damping, youngs_modulus=base.youngs_modulus * e_factor,
                     density=base.density * rho_factor, damping_model=model,
                     damping_frequencies=freqs)
-    secs = [Section.from_keys(s.model_dump()) for s in b.sections]
+    if b.section_map is not None:
+        # composite sections carry their materials: the factors go on every material
+        secs = section_tables.mapped_sections(b, e_factor, rho_factor)
+        e_mod = section_tables.reference_modulus(b)
+        rho = b.density_kg_m3 or b.materials[next(
+            t.reference for t in b.section_types.values() if t.is_composite)].density_kg_m3
+    else:
+        secs = [Section.from_keys(s.model_dump()) for s in b.sections]
+        e_mod, rho = b.youngs_modulus_Pa, b.density_kg_m3
     supports = [tuple(s) if isinstance(s, list) else s for s in b.supports_m]
     return Bridge(b.element_lengths_m, secs if len(secs) > 1 else secs[0],
-                  supports, b.youngs_modulus_Pa * e_factor,
-                  b.poisson_ratio, b.density_kg_m3 * rho_factor,
+                  supports, e_mod * e_factor,
+                  b.poisson_ratio, rho * rho_factor,
                   damping_ratio(b) if damping is None else damping,
                   tracks=b.tracks_m, points=b.points_m, name=b.name, non_structural_mass=nsm,
                   non_structural_polar_mass=b.non_structural_polar_mass_kg_m2_m,

@@ -25,7 +25,7 @@ from vbi_mc.campaign import build, sampling
 from vbi_mc.campaign import time_step as steps
 from vbi_mc.campaign.definition import Campaign
 from vbi_mc.campaign.memory import batch_memory
-from vbi_mc.campaign.schema import messages, tables
+from vbi_mc.campaign.schema import messages, sections, tables
 from vbi_mc.campaign.schema.tables import UNCERTAIN
 from vbi_mc.campaign.schema.values import LIMITS, SpecError, excerpt, shorten
 from vbi_mc.excitation import psd, track
@@ -489,8 +489,8 @@ class Checker:
         return out
 
     def _section_notes(self):
-        out = []
-        for i, sec in enumerate(self.data["bridge"]["sections"]):
+        out = sections.notes(self.spec.bridge)
+        for i, sec in enumerate(self.data["bridge"].get("sections", [])):
             if "y_top_m" not in sec or "y_bottom_m" not in sec:
                 y = math.sqrt(3 * sec["inertia_m4"] / sec["area_m2"])
                 out.append(f"[bridge] sections[{i}]: fibre distances y_top_m / y_bottom_m "

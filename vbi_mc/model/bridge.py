@@ -69,6 +69,11 @@ class Section:
     y_top, y_bottom : float, optional
         Distances in m from the centroid to the top and bottom fibres, for the flexure formula.
         Default: half the depth of the solid rectangle with the same A and I, √(3I/A).
+    composition : vbi_mc.model.composite.Composition, optional
+        The parts and materials of a composite or cracked section (made by
+        `vbi_mc.model.composite.composite_section`): A, I, J, Ip are then those of the
+        transformed section in the reference material's units, the mass comes from the parts'
+        own densities (not the bridge's), and a fibre's stress is in its own material.
     """
 
     area: float
@@ -77,6 +82,7 @@ class Section:
     polar_inertia: float | None = None
     y_top: float | None = None
     y_bottom: float | None = None
+    composition: object = None
 
     def __post_init__(self):
         for name in ("area", "inertia", "torsion_constant"):
@@ -93,6 +99,21 @@ class Section:
     def from_keys(cls, keys):
         """A section from a mapping of campaign-file keys (`section_key`: ``area_m2``, ...)."""
         return cls(**{name: keys.get(section_key(name)) for name in SECTION_FIELDS})
+
+    def mass_per_length(self, density):
+        """kg/m: ρ·A, or a composite section's parts' own Σ ρ·A (``density`` unused)."""
+        return density * self.area if self.composition is None else \
+            self.composition.mass_per_length
+
+    def polar_mass_per_length(self, density):
+        """kg·m²/m: ρ·Ip, or a composite section's parts' own rotatory inertia."""
+        return density * self.polar_inertia if self.composition is None else \
+            self.composition.polar_mass_per_length
+
+    def stress_factor(self, fibre):
+        """E_fibre / E of the section's properties: 1, or a composite fibre's material ratio
+        (0 in a cracked part), so that σ = factor · (−M·y/I) is in the fibre's material."""
+        return 1.0 if self.composition is None else self.composition.fibre(fibre)[1]
 
 
 @dataclass(frozen=True)
@@ -193,6 +214,13 @@ class Bridge:
         self.sections = tuple(sections)
         self.name = str(name)
         self.youngs_modulus = positive("youngs_modulus", youngs_modulus)
+        for i, s in enumerate(sections):
+            ref = None if s.composition is None else s.composition.reference
+            if ref is not None and not math.isclose(ref.youngs_modulus, self.youngs_modulus,
+                                                    rel_tol=1e-9):
+                raise ValueError(f"sections[{i}] is transformed to {ref.name!r} (E = "
+                                 f"{ref.youngs_modulus:.6g} Pa) but youngs_modulus = "
+                                 f"{self.youngs_modulus:.6g} Pa: give the reference's E")
         nu = float(poisson_ratio)
         if not -1.0 < nu < 0.5:
             raise ValueError(f"poisson_ratio must lie in (-1, 0.5), got {nu!r}")
@@ -335,8 +363,8 @@ class Bridge:
                                 strict=True):
             ke, me = elements.element_matrices(
                 e_mod * s.inertia, g_mod * s.torsion_constant,
-                rho * s.area + self.non_structural_mass,
-                rho * s.polar_inertia + self.non_structural_polar_mass, ell)
+                s.mass_per_length(rho) + self.non_structural_mass,
+                s.polar_mass_per_length(rho) + self.non_structural_polar_mass, ell)
             k[np.ix_(dofs, dofs)] += ke
             m[np.ix_(dofs, dofs)] += me
         return k, m
@@ -488,7 +516,10 @@ class Bridge:
 
     @staticmethod
     def fibre_height(fibre, section):
-        """Height in m above the centroid of a fibre given as "top", "bottom" or a number."""
+        """Height in m above the centroid of a fibre given as "top", "bottom" or a number (or,
+        for a composite section, a part's fibre name such as ``"slab_top"``)."""
+        if section.composition is not None:
+            return section.composition.fibre(fibre)[0]
         if fibre == "bottom":
             return -section.y_bottom
         if fibre == "top":
@@ -538,7 +569,7 @@ class Bridge:
                 r[elements.BENDING_DOFS] = -self.youngs_modulus * s.inertia * elements.hermite(
                     xi, ell)[2]
                 if quantity == "stress":
-                    r *= -self.fibre_height(fibre, s) / s.inertia
+                    r *= -self.fibre_height(fibre, s) * s.stress_factor(fibre) / s.inertia
             else:
                 raise ValueError(f"quantity = {quantity!r} is unknown: allowed 'deflection', "
                                  "'torsion', 'moment', 'stress'")

@@ -143,18 +143,73 @@ DOCS = {
         "deck_width_m": ("> 0 (m), optional", "the deck's width, only to check that the tracks "
                          "lie on it (without it: the widest section's width sqrt(12 (Ip - I)/A))"),
         "points_m": ("labels (letters, digits, _) → x (m)", "the output points"),
+        "materials": ("tables [bridge.materials.<name>] (keys below)", "the materials of "
+                      "composite sections' parts"),
+        "section_types": ("tables [bridge.section_types.<name>] (keys below)", "named "
+                          "sections, plain or composite, for section_map"),
+        "section_map": ("[[bridge.section_map]] tables {from_m, to_m, section}, covering the "
+                        "girder in order, ends on element boundaries", "which section type each "
+                        "stretch has (instead of sections); with only composite types E and ρ "
+                        "may be left out (the reference material's)"),
     },
     "bridge.sections": {
         section_key(name): (f"> 0 ({_UNITS[unit]})", what)
         for name, (unit, _, what) in SECTION_FIELDS.items()},
+    "bridge.materials": {
+        "youngs_modulus_Pa": ("> 0 (Pa)", "E (short-term E_cm for concrete)"),
+        "density_kg_m3": ("> 0 (kg/m³)", "ρ, for the mass of the parts"),
+        "cracks_in_tension": ("true or false", "concrete: in a cracked section it carries "
+                              "nothing on the tension side"),
+    },
+    "bridge.section_types": {
+        **{section_key(name): (f"> 0 ({_UNITS[unit]})", f"plain: {what}")
+           for name, (unit, _, what) in SECTION_FIELDS.items()},
+        "torsion_constant_m4": ("> 0 (m⁴)", "J; composite: optional, default the sum over "
+                                "the parts (an open section)"),
+        "parts": ("[[bridge.section_types.<name>.parts]] tables (keys below)", "composite: "
+                  "its parts (A, I, J, Ip, fibres and mass from them)"),
+        "reference": ("a material's name", "composite: the material whose E the transformed "
+                      "properties refer to (the bridge's E); n = E_ref/E per material"),
+        "cracked": ("'sagging' or 'hogging'", "composite: the side in tension (bottom, top) "
+                    "where cracking materials are left out; not given: uncracked"),
+    },
+    "bridge.section_types.parts": {
+        "name": ("letters, digits, _", "the part's name (fibres <name>_top, <name>_bottom, "
+                 "<name>)"),
+        "material": ("a material's name", "what it is made of"),
+        "width_m": ("> 0 (m)", "plate: its width"),
+        "depth_m": ("> 0 (m)", "plate: its depth"),
+        "bottom_m": ("a level (m)", "its underside, in one datum for all parts (a given "
+                     "part: with top_m)"),
+        "area_m2": ("> 0 (m²)", "given part: its area"),
+        "centroid_m": ("a level (m)", "given part: its centroid"),
+        "inertia_m4": (">= 0 (m⁴)", "given part: I about its own centroid (0: a layer)"),
+        "top_m": ("a level (m)", "given part: its top (with bottom_m; default the centroid)"),
+        "lateral_inertia_m4": (">= 0 (m⁴)", "given part: I about its vertical axis, for the "
+                               "rotatory mass"),
+        "torsion_constant_m4": (">= 0 (m⁴)", "given part: its own J"),
+        "lateral_offset_m": ("a distance (m)", "its centre's distance from the girder axis"),
+    },
+    "bridge.section_map": {
+        "from_m": (">= 0 (m), on a node", "where the stretch starts (the first at 0, each "
+                   "where the one before ends)"),
+        "to_m": ("> from_m (m), on a node", "where it ends (the last at the girder's end)"),
+        "section": ("a [bridge.section_types] name", "its section"),
+    },
     "train": TRAIN_KEYS, "trains": TRAIN_KEYS, "second_train": TRAIN_KEYS,
     "sampling": {
         "speeds_kmh": (f"{DESIGN_VALUE}, 1..1000 km/h", "the speeds (not with [en1991])"),
         "dx_m": (f"{DESIGN_VALUE}, 0..10000 m; 'none' in a list: the first train alone",
                  "where the second train enters: after the first has travelled dx"),
-        "design": ("'grid_mc', 'lhs', 'sobol' or 'subset'", "how distributions are sampled; "
-                   "'subset': subset simulation per design case (needs [subset])"),
-        "parameter_sets": ("integer >= 1", "draws of the distributions per grid cell"),
+        "design": ("'grid_mc', 'lhs', 'sobol', 'nested', 'subset', 'pick_freeze' or 'table'",
+                   "how distributions are sampled; 'nested': independent realisations shared "
+                   "by every grid cell (design-life fatigue reliability); 'subset': subset "
+                   "simulation per design case (needs [subset]); 'pick_freeze': the A, B, AB_i "
+                   "points of Sobol indices; 'table': the rows of samples_file"),
+        "parameter_sets": ("integer >= 1", "draws of the distributions per grid cell "
+                           "('pick_freeze': the rows n of A and B, n (k + 2) cases per cell)"),
+        "samples_file": ("a CSV or Parquet file, relative to the campaign file", "design = "
+                         "'table': one row per point, one column per distributed input"),
         "profiles_per_case": ("integer >= 1", "track-profile samples of each case"),
         "weights": ("a table (keys below)", "weights of design values, for pooled "
                     "probabilities"),
@@ -236,8 +291,8 @@ DOCS = {
     "fatigue.detail": {
         "name": ("letters, digits, _", "the detail's name (damage_<name> columns)"),
         "point": ("a point label", "where it is"),
-        "height_m": ("'top', 'bottom' or a height in the section (m above the centroid)",
-                     "its level"),
+        "height_m": ("'top', 'bottom', a composite part's fibre (slab_top, ...) or a height "
+                     "in the section (m above the centroid)", "its level"),
         "curve": ("'EN1993:<category>', 'EN1993:shear:<category>' or an EN 1992-1-1 steel",
                   "the S-N curve"),
         "modular_ratio": ("0 < n <= 100", "steel bonded in concrete: σ_s = n·σ_c"),
@@ -336,6 +391,10 @@ def reference():
         heading = {"train": "[train], [[trains]] and [second_train]",
                    "bridge.sections": "[[bridge.sections]] (or sections = [{…}])",
                    "fatigue.detail": "[[fatigue.detail]]",
+                   "bridge.materials": "[bridge.materials.<name>]",
+                   "bridge.section_types": "[bridge.section_types.<name>]",
+                   "bridge.section_types.parts": "[[bridge.section_types.<name>.parts]]",
+                   "bridge.section_map": "[[bridge.section_map]] (or section_map = [{…}])",
                    "subset.limit_states": "[[subset.limit_states]] (or limit_states = [{…}])"
                    }.get(table, f"[{table}]")
         out += [f"## {heading}", "", "| key | allowed | default | meaning |",

@@ -11,6 +11,7 @@ from typing import Annotated, Any, ClassVar, Literal
 
 from pydantic import AfterValidator, Field, Strict, create_model, model_validator
 
+from vbi_mc.campaign.schema import sections as section_tables
 from vbi_mc.campaign.schema.values import (
     LIMITS,
     DampingRatio,
@@ -63,6 +64,9 @@ class BridgeTable(Table):
     name: Annotated[str, Strict(), Field(max_length=200)] = "inline bridge"
     element_lengths_m: bounded_list(Positive, 1, LIMITS["elements"]) | None = None
     sections: bounded_list(SectionTable, 1, LIMITS["elements"]) | None = None
+    materials: section_tables.Materials | None = None
+    section_types: section_tables.SectionTypes | None = None
+    section_map: section_tables.SectionMap | None = None
     supports_m: Annotated[list[Annotated[Any, AfterValidator(_support)]],
                           Field(min_length=1, max_length=LIMITS["elements"])] | None = None
     youngs_modulus_Pa: Positive | None = None
@@ -87,6 +91,8 @@ class BridgeTable(Table):
 
     INLINE: ClassVar = ("element_lengths_m", "sections", "supports_m", "youngs_modulus_Pa",
                         "poisson_ratio", "density_kg_m3")
+    # with a section map, composite sections may give E and ρ (`section_tables.check`)
+    MAPPED: ClassVar = ("sections", "youngs_modulus_Pa", "density_kg_m3")
     WITH_BUILTIN: ClassVar = {"damping_model", "damping_frequencies_hz"}
 
     @model_validator(mode="after")
@@ -98,11 +104,13 @@ class BridgeTable(Table):
                                  f"given: {', '.join(sorted(given - self.WITH_BUILTIN))}); "
                                  f"with builtin only {', '.join(sorted(self.WITH_BUILTIN))}")
         else:
-            missing = [k for k in self.INLINE if getattr(self, k) is None]
+            mapped = self.MAPPED if self.section_map is not None else ()
+            missing = [k for k in self.INLINE if getattr(self, k) is None and k not in mapped]
             if missing:
                 raise ValueError(f"an inline bridge needs {', '.join(missing)} (or give "
                                  "builtin = 'song_choi_3span')")
-            n_sec, n_el = len(self.sections), len(self.element_lengths_m)
+            section_tables.check(self)
+            n_sec, n_el = len(self.sections or [None]), len(self.element_lengths_m)
             if n_sec not in (1, n_el):
                 raise ValueError(f"sections has {n_sec} entries for {n_el} elements: give one "
                                  "section, or one per element")

@@ -153,7 +153,8 @@ def _known_curve(name):
 class DetailTable(Table):
     name: Annotated[str, Strict(), Field(pattern=r"^[A-Za-z0-9_]+$", max_length=60)] | None = None
     point: Annotated[str, Strict()]
-    height_m: Literal["top", "bottom"] | Number = "bottom"
+    height_m: Annotated[str, Strict(), Field(pattern=r"^[A-Za-z0-9_]+$",
+                                             max_length=60)] | Number = "bottom"
     curve: Annotated[str, Strict(), AfterValidator(_known_curve)] = "EN1993:71"
     modular_ratio: Annotated[float, Strict(), Field(gt=0, le=100,
                                                     allow_inf_nan=False)] | None = None

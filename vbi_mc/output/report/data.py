@@ -29,8 +29,8 @@ MASS = "bridge.non_structural_mass_kg_m"
 def mass_per_length(bridge):
     """The bridge's mean mass per length (kg/m): its structure and the non-structural mass."""
     lengths = np.asarray(bridge.element_lengths, dtype=float)
-    areas = np.array([s.area for s in bridge.sections], dtype=float)
-    structure = float(np.sum(bridge.density * areas * lengths) / lengths.sum())
+    mass = np.array([s.mass_per_length(bridge.density) for s in bridge.sections], dtype=float)
+    structure = float(np.sum(mass * lengths) / lengths.sum())
     return structure + float(bridge.non_structural_mass)
 
 
