@@ -255,3 +255,18 @@ def test_a_grid_mc_campaign_with_distributions_has_no_realisations(tmp_path, nes
     with pytest.raises(ValueError, match="needs the traffic"):
         design_life.arguments(campaign.loads(text.split("[fatigue.traffic]")[0]),
                               nested.runs)
+
+
+def test_the_report_shows_the_design_life_section(nested, tmp_path):
+    from vbi_mc.output import report
+
+    built = report.build(nested.dir, formats=("html",), out_dir=tmp_path / "rep", strict=True)
+    assert "life" in built["figures"] and "life" in built["tables"]
+    sec = next(s for s in built["sections"]
+               if s.title == "Fatigue reliability over the design life")
+    shown = next(i for i in sec.items if getattr(i, "name", "") == "life").frame
+    summary = nested.life()
+    assert list(shown.detail) == list(summary.detail)
+    # no realisation reaches D_life = 1 on this stiff girder: an upper bound, never a point
+    assert all(v.startswith("< ") for v in shown["P(D_life > 1) (-)"])
+    assert "4.38e+06 passages" in sec.items[0].caption

@@ -30,6 +30,7 @@ from vbi_mc.output.report import (
     fatigue,
     histories,
     inputs,
+    life,
     paper,
     reliability,
     speed,
@@ -93,6 +94,11 @@ def _fatigue(data):
     return fatigue.fatigue(data)
 
 
+def _life(data):
+    why = life.absent(data)
+    return why or life.life(data)
+
+
 def _reliability(data):
     rel = reliability.reliability(data)
     if rel:
@@ -131,6 +137,7 @@ SECTIONS = [
     ("Two trains", "", _two_trains),
     ("Representative time histories", "", _histories),
     ("Fatigue", "", _fatigue),
+    ("Fatigue reliability over the design life", "", _life),
     ("Reliability", "", _reliability),
     ("Comparison with the paper", PAPER_TEXT, _paper),
 ]

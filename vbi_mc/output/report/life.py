@@ -1,0 +1,101 @@
+"""Report section: fatigue reliability over the design life (two levels, `Results.life`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from vbi_mc.assess.reliability import life as life_stats
+from vbi_mc.campaign import design_life
+from vbi_mc.output.render import Figure, Table, fmt, pyplot
+from vbi_mc.output.report.style import legend_right, line_style
+
+
+def absent(data):
+    """The sentence saying why the campaign has no design-life reliability, or None."""
+    try:
+        design_life.arguments(data.camp, data.runs)
+    except ValueError as exc:
+        return f"No design-life fatigue reliability: {exc}."
+    return None
+
+
+def life(data):
+    """Per detail: P(D_life > 1) with its interval and β, the D_life distribution and its
+    exceedance curve over the realisations."""
+    camp = data.camp
+    table = data.res.life_realisations()
+    summary = design_life.summary(camp, data.runs, table)
+    by = table.attrs["by"]
+    items = [Table("life", _caption(camp, table, summary), _shown(summary, by, data))]
+    items.append(_figure(table, by, data))
+    return items
+
+
+def _caption(camp, table, summary):
+    n_life = float(summary.n_life.iloc[0])
+    strata = ", ".join(table.attrs["weights"]) or "none (every design case is its own traffic)"
+    outer = ", ".join(c for c in table.attrs["outer"]) or "none (one realisation)"
+    conf = camp.reliability.confidence
+    return (f"Design-life damage D_life = n_life × E[D | realisation], n_life = "
+            f"{n_life:.4g} passages ({camp.traffic.trains_per_day:g} a day for "
+            f"{camp.traffic.design_life_years:g} years), E[D | realisation] the mean damage per "
+            f"passage over the traffic: stratified over the weighted design values ({strata}) "
+            f"with the track profiles inside each. Outer variables (one draw per realisation, "
+            f"shared by every speed): {outer}. P(D_life > 1) over the realisations with its "
+            f"{conf:.0%} interval: Clopper–Pearson over the realisations, widened by each "
+            "realisation's inner error (the interval of the realisations alone beside it); "
+            "where no realisation can reach 1 only the upper bound is given, and no tail is "
+            "fitted beyond the realisations. Inner share: the part of D_life's scatter over "
+            "the realisations that is the inner sampling error. Damage with the partial "
+            "factors of the fatigue section; characteristic S-N curves; Miner's sum 1. "
+            f"Realisations: {summary.interval_note.iloc[0]}.")
+
+
+def _shown(summary, by, data):
+    rows = []
+    for r in summary.itertuples(index=False):
+        row = {"case": data.label({c: getattr(r, c) for c in by}, by)} if len(
+            summary[by].drop_duplicates()) > 1 else {}
+        row.update({"detail": r.detail, "realisations": int(r.R), "D_life > 1": int(r.k),
+                    "P(D_life > 1) (-)": ("< " + fmt(r.p_high) if r.bound != "interval"
+                                          else fmt(r.p)),
+                    "interval (-)": f"[{fmt(r.p_low)}, {fmt(r.p_high)}]",
+                    "realisations alone (-)": f"[{fmt(r.p_low_outer)}, {fmt(r.p_high_outer)}]",
+                    "β (-)": ("> " + fmt(r.beta_low) if r.bound != "interval"
+                              else f"{fmt(r.beta)} [{fmt(r.beta_low)}, {fmt(r.beta_high)}]")})
+        if r.detail != life_stats.ANY_DETAIL:
+            row.update({"D_life 5 % (-)": r.d_life_q05, "D_life median (-)": r.d_life_q50,
+                        "D_life 95 % (-)": r.d_life_q95, "D_life max (-)": r.d_life_max,
+                        "inner share (-)": r.inner_share})
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def _figure(table, by, data):
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(8.0, 4.4))
+    k = 0
+    groups = table.groupby(by, dropna=False, sort=True) if by else [((), table)]
+    several = len(table[by].drop_duplicates()) > 1 if by else False
+    for key, part in groups:
+        key = key if isinstance(key, tuple) else (key,)
+        where = data.label(dict(zip(by, key, strict=True)), by) if several else ""
+        for name, one in part.groupby("detail", sort=False):
+            d = np.sort(one.d_life.to_numpy(float))
+            d = d[d > 0]
+            if not d.size:
+                continue
+            p = 1.0 - np.arange(1, d.size + 1) / (len(one) + 1)
+            style = line_style(k)
+            ax.loglog(d, p, label=f"{name}{' (' + where + ')' if where else ''}"[:60],
+                      **style)
+            k += 1
+    ax.axvline(1.0, color="k", lw=1.0)
+    ax.set_xlabel("design-life damage D_life (-)")
+    ax.set_ylabel("share of realisations above (-)")
+    ax.grid(alpha=0.3, which="both")
+    legend_right(fig, [ax], fontsize=7)
+    return Figure("life", "Exceedance curves of the design-life damage over the realisations "
+                  "(plotting position i/(R + 1)); the vertical line is Miner's sum 1.", fig)
