@@ -145,6 +145,33 @@ def test_results_table_meta_and_histories(reference):
         runs.query("case_id == 1 and sample == 2").defl_B_max_m.iloc[0], rel=1e-12)
 
 
+def test_any_passage_regenerated_after_the_run(reference):
+    """Results.regenerate rebuilds a sample's full histories: against the one the campaign
+    saved, 1e-9 of each channel's peak (deck accelerations 1e-8: the measured 2e-9 is the
+    rounding of a small difference of large modal terms; see vbi_mc.campaign.regenerate)."""
+    from vbi_mc.assess import columns as colname
+    from vbi_mc.output import results
+
+    _, out, runs = reference
+    res = results.open_results(out)
+    full = res.regenerate(1, 2)
+    saved = res.history(1, 2)
+    assert full.t.tolist() == saved.t_s.tolist()
+    for name, hist in colname.history_channels(full, res.campaign.points).items():
+        ref = saved[name].to_numpy()
+        tol = 1e-8 if name.startswith("acceleration") else 1e-9
+        assert abs(hist.ravel() - ref).max() <= tol * abs(ref).max(), name
+    row = runs.query("case_id == 1 and sample == 2").iloc[0]
+    assert abs(full.deflection("C")).max() == pytest.approx(row.defl_C_max_m, rel=1e-9)
+    # every channel, the vehicles too, not just what was saved
+    assert full.has_vehicles and full.body_acceleration.shape[0] == full.t.size
+    assert {"moment_B_Nm", "deflection_B_track1_m"} <= set(full.to_frame().columns)
+    with pytest.raises(results.ResultsError, match="case 1 has samples 0..4"):
+        res.regenerate(1, 5)
+    with pytest.raises(results.ResultsError, match="not a case"):
+        res.regenerate(7, 0)
+
+
 def _same(a, b):
     pd.testing.assert_frame_equal(a, b, check_exact=True)
 

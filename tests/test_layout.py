@@ -171,6 +171,8 @@ DOCUMENTED = [
     ("vbi_mc.solve", ["simulate", "profile_range"]),
     ("vbi_mc.modal", ["ModalBasis", "DEFAULT_CUTOFF_HZ"]),
     ("vbi_mc.convergence", ["study", "format_study"]),
+    ("vbi_mc", ["Detail", "lambda_method", "open_results", "load_campaign", "run_campaign",
+                "simulate", "Passage", "bridges", "trains"]),
     ("vbi_mc.extract", ["passage_table", "channels_needed", "partial_factor_table", "Detail"]),
     ("vbi_mc.fatigue", ["curve", "cycles", "SNCurve", "Traffic", "partial_factors_for"]),
     ("vbi_mc.concrete_fatigue", []),

@@ -22,6 +22,8 @@ from vbi_mc import vector_width  # noqa: F401, I001  (before any numba code: it 
 
 # isort: split
 from vbi_mc import aliases
+from vbi_mc.assess.codes.railway_fatigue import lambda_method
+from vbi_mc.assess.extract import Detail
 from vbi_mc.excitation import track
 from vbi_mc.excitation.track import TrackProfile
 from vbi_mc.model import bridges, trains
@@ -35,13 +37,22 @@ from vbi_mc.solve.simulate import MODELS, Passage, simulate
 aliases.install()
 
 __all__ = [
-    "MODELS", "Bogie", "Bridge", "CarBody", "HertzContact", "Modes", "Passage", "Response",
-    "Section", "TrackProfile", "TrackStructure", "Train", "Vehicle", "__version__", "bridges",
-    "simulate", "track", "trains",
+    "MODELS", "Bogie", "Bridge", "CarBody", "Detail", "HertzContact", "Modes", "Passage",
+    "Response", "Section", "TrackProfile", "TrackStructure", "Train", "Vehicle", "__version__",
+    "bridges", "lambda_method", "load_campaign", "open_results", "run_campaign", "simulate",
+    "track", "trains",
 ]
+# the campaign and results entry points, imported on first use (pydantic, pyarrow, ...)
+_LAZY = {"load_campaign": ("vbi_mc.campaign", "load"), "run_campaign": ("vbi_mc.campaign", "run"),
+         "open_results": ("vbi_mc.output.results", "open_results")}
 
 
 def __getattr__(name):
+    if name in _LAZY:
+        import importlib
+
+        module, attr = _LAZY[name]
+        return getattr(importlib.import_module(module), attr)
     # vm.psd, vm.limits, ... : the flat layout's module names, imported on first use
     if name in aliases.FLAT:
         return aliases.load(name)

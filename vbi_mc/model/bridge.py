@@ -22,6 +22,7 @@ import scipy.linalg
 
 from vbi_mc.checks import non_negative, positive
 from vbi_mc.model import elements
+from vbi_mc.model.damping import RayleighCoefficients
 
 SUPPORT_KINDS = {
     # restrained DOFs at a support, as offsets into the node's (v, θ, φ)
@@ -416,14 +417,15 @@ class Bridge:
 
     @cached_property
     def rayleigh_coefficients(self):
-        """(a, b) of C = a·M + b·K giving ``damping_ratio`` at ``damping_frequencies``.
+        """(a, b) of C = a·M + b·K giving ``damping_ratio`` at ``damping_frequencies``: data
+        (`vbi_mc.model.damping.RayleighCoefficients`), not a call.
 
         With modal damping there is no such pair: (0, 0) is returned and `modal_damping`
         gives each mode's coefficient.
         """
         xi = self.damping_ratio
         if xi == 0.0 or self.damping_model == "modal":
-            return 0.0, 0.0
+            return RayleighCoefficients(0.0, 0.0)
         if self.damping_frequencies is not None:
             w1, w2 = (2 * np.pi * f for f in self.damping_frequencies)
         else:
@@ -432,7 +434,7 @@ class Bridge:
             tors = [f for f, k in zip(m.frequencies, m.kinds, strict=True) if k == "torsion"]
             second = tors[0] if tors else bend[1]
             w1, w2 = 2 * np.pi * bend[0], 2 * np.pi * second
-        return 2 * xi * w1 * w2 / (w1 + w2), 2 * xi / (w1 + w2)
+        return RayleighCoefficients(2 * xi * w1 * w2 / (w1 + w2), 2 * xi / (w1 + w2))
 
     @property
     def damping(self):

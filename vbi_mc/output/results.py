@@ -30,7 +30,7 @@ import pandas as pd
 
 from vbi_mc.assess import columns as colname
 from vbi_mc.assess import reliability
-from vbi_mc.campaign import design_life, store
+from vbi_mc.campaign import design_life, regenerate, store
 from vbi_mc.campaign.loader import load
 from vbi_mc.campaign.store import ResultsError
 
@@ -201,6 +201,16 @@ class Results(store.Stored):
     def histories(self):
         """(case_id, sample) → DataFrame for every saved history."""
         return {k: self.history(*k) for k in sorted(self.history_files)}
+
+    def regenerate(self, case_id, sample):
+        """Any passage solved again with every history kept: its full `Response` (every
+        channel at any x, the vehicles' DOFs and wheel forces; ``.to_frame()``), saved or not
+        (`vbi_mc.campaign.regenerate`). Against a saved history: 4e-11 of each channel's peak,
+        2e-9 for accelerations, not the last bit."""
+        try:
+            return regenerate.passage(self.campaign, self.meta["cases"], case_id, sample)
+        except ValueError as exc:
+            raise ResultsError(f"{self.dir}: {exc}") from None
 
 
 def open_results(directory):

@@ -152,7 +152,8 @@ class InfluenceLine:
         return np.concatenate(pts)
 
 
-def influence_line(bridge, quantity, where=None, extra=None, track=0, lateral_offset=0.0):
+def influence_line(bridge, quantity, where=None, extra=None, track=0, lateral_offset=0.0, *,
+                   fibre=None):
     """The influence line of a channel for a force on ``track`` (see `InfluenceLine`).
 
     Parameters
@@ -161,11 +162,19 @@ def influence_line(bridge, quantity, where=None, extra=None, track=0, lateral_of
     quantity, where, extra
         The channel (as `vbi_mc.solve.response.channel`): e.g. ("stress", "A", -1.6),
         ("deflection", "B", 0) for the rail under track 0, ("moment", 37.5).
+    fibre : str or float, optional
+        For "stress", the name `Response.stress` and `vbi_mc.Detail` use: ``fibre="bottom"``
+        or a height in m above the centroid (the same as ``extra``; give one of them).
     track : int
         Index into ``bridge.tracks`` on which the force moves.
     lateral_offset : float
         Extra transverse offset of the force from the track centreline, m.
     """
+    if fibre is not None:
+        if quantity != "stress" or extra is not None:
+            raise ValueError(f"fibre = {fibre!r}: only for quantity 'stress', and not with "
+                             f"extra = {extra!r} (the same thing)")
+        extra = fibre
     e = bridge.track_eccentricity(track) + finite("lateral_offset", lateral_offset)
     row = effect_row(bridge, quantity, where, extra)
     return InfluenceLine(bridge, e, bridge.flexibility @ row)

@@ -105,11 +105,12 @@ def lambda4(s1, s2=None, slope=5.0, n=0.12):
 def _detail_parts(detail):
     """(name, point, height, curve, modular_ratio) of an `extract.Detail`-like object."""
     try:
-        return (detail.name, detail.point, detail.height, fatigue.curve(detail.curve),
+        fibre = detail.fibre if hasattr(detail, "fibre") else detail.height
+        return (detail.name, detail.point, fibre, fatigue.curve(detail.curve),
                 detail.modular_ratio)
     except AttributeError:
-        raise ValueError("detail must have name, point, height, curve and modular_ratio "
-                         "(vbi_mc.extract.Detail)") from None
+        raise ValueError("detail must have name, point, fibre, curve and modular_ratio "
+                         "(vbi_mc.Detail)") from None
 
 
 def _steel_factor(modular_ratio):
@@ -263,7 +264,10 @@ class LambdaResult:
     utilisation : float
         γ_F·γ_M·Δσ_equ/resistance.
     implied_damage : float
-        The life damage the check implies: N_ref cycles of γ_F·γ_M·Δσ_equ on the curve.
+        The life damage the check implies, on the slope the λ factors assume:
+        utilisation^k (k = 5 for EN 1993-2 §9.5.3, k2 of the curve for EN 1992-2 NN), so that
+        scaling the traffic volume or life by a factor r scales it by r, as λ₂ ∝ V^(1/k) and
+        λ₃ ∝ t^(1/k) do.
     lambda1_detail : Lambda1
         λ₁ with its source, status, critical length and assumption.
     """
@@ -385,7 +389,7 @@ def lambda_method(bridge, detail, code=None, lambda1="derived", mix="standard",
     d_equ = lam * phi * d71
     pf = fatigue.partial_factors_for(sn, partial_factors)
     util = pf.gamma_F * pf.gamma_M * d_equ / sn.reference_range
-    implied = _implied_damage(sn, pf.gamma_F * pf.gamma_M * d_equ)
+    implied = util ** k            # the λ factors' slope, not the curve's (issue 25)
     return LambdaResult(name, code, section["clause"], sn, d71, tracks, L_phi, phi,
                         lam1.value, lam2, lam3, lam4, lam, lam1.source, d_equ,
                         sn.reference_range, pf, util, implied, section["status"], lam1)
@@ -408,16 +412,6 @@ def _lambda1(bridge, detail, code, lambda1, mix, slope, track, L_phi, maintenanc
     else:
         return Lambda1(positive("lambda1", lambda1), "user", "user", kind="user")
     return Lambda1(lambda1(L), f"{lambda1.source} at L = {L:g} m", lambda1.status, L, assumed)
-
-
-def _implied_damage(sn, factored_range):
-    """Damage of N_ref cycles of a range: on the curve (EN 1992), on the extended reference
-    line (EN 1993, consistent with `SNCurve.equivalent_range`)."""
-    if factored_range <= 0:
-        return 0.0
-    if sn.cutoff_cycles is not None:
-        return (factored_range / sn.reference_range) ** sn.reference_slope
-    return float(sn.reference_cycles / sn.endurance(factored_range))
 
 
 # ----------------------------------------------------------------------------- comparison

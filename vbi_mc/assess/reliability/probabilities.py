@@ -49,6 +49,7 @@ from vbi_mc.assess import columns as colname
 
 DESIGN_COLUMNS = ("model", "train", "speed_kmh", "dx_m")   # a campaign's usual design columns
 POOL_METHODS = ("jeffreys", "bonferroni")
+WEIGHT_KEYS = {"speeds_kmh": "speed_kmh", "trains": "train"}   # TOML key → design column
 
 
 
@@ -294,7 +295,8 @@ def pool(table, weights, design_columns=None, confidence=0.95, method="jeffreys"
         A `case_table` (rows with ``kind`` "probability": n, k; "deterministic": ok; or
         "subset": p and cov, as `subset_row` gives).
     weights : dict
-        Design variable → {value: weight}, e.g. ``{"speed_kmh": {200: 0.3, 300: 0.7}}``; the
+        Design column → {value: weight}, e.g. ``{"speed_kmh": {200: 0.3, 300: 0.7}}`` (the
+        campaign file's keys ``speeds_kmh`` and ``trains`` are accepted for them); the
         weights of a variable are normalised over the values present, and every value present
         needs one. Several variables multiply (independent). "model" is refused.
     design_columns : sequence of str, optional
@@ -314,6 +316,8 @@ def pool(table, weights, design_columns=None, confidence=0.95, method="jeffreys"
     """
     if method not in POOL_METHODS:
         raise ValueError(f"method = {method!r} is unknown: allowed {', '.join(POOL_METHODS)}")
+    # the campaign file's [sampling.weights] keys name the same variables as the columns
+    weights = {WEIGHT_KEYS.get(k, k): v for k, v in (weights or {}).items()}
     if not weights:
         raise ValueError("weights are empty: nothing to pool over")
     cols = list(table.attrs.get("design_columns", []) if design_columns is None
