@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 
 from vbi_mc.assess.codes import dynamic_analysis as dyn
-from vbi_mc.campaign import build, sampling
+from vbi_mc.campaign import build, point_designs, sampling
 
 
 def design_cases(camp):
@@ -22,7 +22,10 @@ def design_cases(camp):
         return _sweep_cases(camp)
     train = sampling.Variable("train", values=tuple(camp.labels))
     method = "grid_mc" if camp.design == "subset" else camp.design
-    base = sampling.design([train, *camp.variables], method, camp.parameter_sets, camp.seed)
+    if method in point_designs.DESIGNS:
+        base = point_designs.base_cases(camp, train)
+    else:
+        base = sampling.design([train, *camp.variables], method, camp.parameter_sets, camp.seed)
     if "dx_m" not in base:
         base["dx_m"] = np.nan
     return _per_model(camp, base)

@@ -21,7 +21,7 @@ from vbi_mc.assess import columns as colname
 from vbi_mc.assess import fatigue, limits
 from vbi_mc.assess.codes import dynamic_analysis as dyn
 from vbi_mc.assess.extract import Detail
-from vbi_mc.campaign import build, sampling
+from vbi_mc.campaign import build, point_designs, sampling
 from vbi_mc.campaign import time_step as steps
 from vbi_mc.campaign.definition import Campaign
 from vbi_mc.campaign.memory import batch_memory
@@ -509,7 +509,7 @@ class Checker:
         grid = [len(v.values) for v in camp.variables if v.is_grid]
         cells = math.prod(grid)
         random = any(not v.is_grid for v in camp.variables)
-        per_cell = camp.parameter_sets if random else 1
+        per_cell = point_designs.per_cell(camp, random)
         n_cases = cells * per_cell * len(camp.models)
         if n_cases > LIMITS["cases"]:
             raise SpecError(f"{self.path}: [sampling]: the design has {n_cases:.3g} cases "

@@ -30,6 +30,7 @@ import pandas as pd
 
 from vbi_mc.assess import columns as colname
 from vbi_mc.assess import reliability
+from vbi_mc.assess.reliability import sensitivity
 from vbi_mc.campaign import design_life, regenerate, store
 from vbi_mc.campaign.loader import load
 from vbi_mc.campaign.store import ResultsError
@@ -201,6 +202,26 @@ class Results(store.Stored):
     def histories(self):
         """(case_id, sample) → DataFrame for every saved history."""
         return {k: self.history(*k) for k in sorted(self.history_files)}
+
+    def sobol(self, column, n_boot=1000, confidence=None, seed=0):
+        """First-order and total Sobol indices of ``column`` per design case, with bootstrap
+        intervals, from a pick-freeze design (``[sampling] design = "pick_freeze"``, or a
+        sample table with ``matrix`` and ``row``): a case's output is the mean of the column
+        over its track profiles (`vbi_mc.assess.reliability.sensitivity.indices_by`; its
+        ``noise_share`` says how much of the variance those means' own error is).
+
+        Columns: the design columns, ``variable``, ``S1``, ``S1_low``, ``S1_high``, ``ST``,
+        ``ST_low``, ``ST_high``, ``n``, ``variance``, ``repeats``, ``noise_share``;
+        ``confidence`` defaults to ``[reliability] confidence``.
+        """
+        if sensitivity.MATRIX not in self.runs or sensitivity.ROW not in self.runs:
+            raise ResultsError(f"{self.dir}: the campaign has no pick-freeze design ([sampling] "
+                               "design = 'pick_freeze'): no Sobol indices")
+        if column not in self.runs:
+            raise ResultsError(f"{self.dir}: no column {column!r} in runs.parquet")
+        level = self.campaign.reliability.confidence if confidence is None else confidence
+        return sensitivity.indices_by(self.runs, column, self.design_columns, n_boot, level,
+                                      seed)
 
     def regenerate(self, case_id, sample):
         """Any passage solved again with every history kept: its full `Response` (every

@@ -83,10 +83,11 @@ class WeightsTable(Table):
 class SamplingTable(Table):
     speeds_kmh: grid_or_distribution(1.0, 1000.0, " km/h") | None = None
     dx_m: grid_or_distribution(0.0, 10_000.0, " m", allow_none=True) | None = None
-    design: Literal[(*sampling.DESIGNS, "subset")] = "grid_mc"
+    design: Literal[(*sampling.DESIGNS, "subset", "pick_freeze", "table")] = "grid_mc"
     parameter_sets: Annotated[Integer, Field(ge=1, le=1_000_000)] = 1
     profiles_per_case: Annotated[Integer, Field(ge=1, le=1_000_000)] = 1
     weights: WeightsTable | None = None
+    samples_file: Annotated[str, Strict(), Field(min_length=1, max_length=1000)] | None = None
 
     @model_validator(mode="after")
     def _nested_per_passage(self):

@@ -33,6 +33,7 @@ from vbi_mc.output.report import (
     life,
     paper,
     reliability,
+    sensitivity,
     speed,
     verdict,
 )
@@ -107,6 +108,14 @@ def _reliability(data):
             "tail or exceedance curve to show.")
 
 
+def _sensitivity(data):
+    if not sensitivity.has_design(data):
+        return ("The campaign has no pick-freeze design ([sampling] design = 'pick_freeze'), "
+                "so there are no Sobol sensitivity indices to show.")
+    return (sensitivity.sensitivity(data) or "No output of the campaign varies between its "
+            "cases, so every Sobol index is undefined.")
+
+
 def _paper(data):
     if not paper.is_paper_case(data):
         return ("The campaign is not the paper's (Song & Choi 2002: its bridge with a KTX "
@@ -139,6 +148,7 @@ SECTIONS = [
     ("Fatigue", "", _fatigue),
     ("Fatigue reliability over the design life", "", _life),
     ("Reliability", "", _reliability),
+    ("Sensitivity indices", "", _sensitivity),
     ("Comparison with the paper", PAPER_TEXT, _paper),
 ]
 
