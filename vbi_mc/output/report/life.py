@@ -55,9 +55,10 @@ def _caption(camp, table, summary):
 
 def _shown(summary, by, data):
     rows = []
-    for r in summary.itertuples(index=False):
-        row = {"case": data.label({c: getattr(r, c) for c in by}, by)} if len(
-            summary[by].drop_duplicates()) > 1 else {}
+    several = len(summary[by].drop_duplicates()) > 1
+    for rec in summary.to_dict("records"):
+        r = pd.Series(rec)      # design columns have dots in their names: no attributes
+        row = {"case": data.label({c: rec[c] for c in by}, by)} if several else {}
         row.update({"detail": r.detail, "realisations": int(r.R), "D_life > 1": int(r.k),
                     "P(D_life > 1) (-)": ("< " + fmt(r.p_high) if r.bound != "interval"
                                           else fmt(r.p)),
@@ -73,29 +74,34 @@ def _shown(summary, by, data):
     return pd.DataFrame(rows)
 
 
+MOST_CURVES = 8   # beyond this the legend outgrows the figure: the most damaging are drawn
+
+
 def _figure(table, by, data):
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(8.0, 4.4))
-    k = 0
     groups = table.groupby(by, dropna=False, sort=True) if by else [((), table)]
     several = len(table[by].drop_duplicates()) > 1 if by else False
+    curves = []
     for key, part in groups:
         key = key if isinstance(key, tuple) else (key,)
         where = data.label(dict(zip(by, key, strict=True)), by) if several else ""
         for name, one in part.groupby("detail", sort=False):
             d = np.sort(one.d_life.to_numpy(float))
-            d = d[d > 0]
-            if not d.size:
-                continue
-            p = 1.0 - np.arange(1, d.size + 1) / (len(one) + 1)
-            style = line_style(k)
-            ax.loglog(d, p, label=f"{name}{' (' + where + ')' if where else ''}"[:60],
-                      **style)
-            k += 1
+            if (d > 0).any():
+                curves.append((float(d.max()), f"{name}{' (' + where + ')' if where else ''}",
+                               d, len(one)))
+    keep = sorted(sorted(range(len(curves)), key=lambda i: -curves[i][0])[:MOST_CURVES])
+    for k, (_, label, d, n) in enumerate(curves[i] for i in keep):
+        p = 1.0 - np.arange(1, d.size + 1) / (n + 1)
+        ax.loglog(d[d > 0], p[d > 0], label=label[:60], **line_style(k))
     ax.axvline(1.0, color="k", lw=1.0)
     ax.set_xlabel("design-life damage D_life (-)")
     ax.set_ylabel("share of realisations above (-)")
     ax.grid(alpha=0.3, which="both")
     legend_right(fig, [ax], fontsize=7)
+    more = (f" The {MOST_CURVES} curves of the largest D_life of {len(curves)} are drawn."
+            if len(curves) > MOST_CURVES else "")
     return Figure("life", "Exceedance curves of the design-life damage over the realisations "
-                  "(plotting position i/(R + 1)); the vertical line is Miner's sum 1.", fig)
+                  "(plotting position i/(R + 1)); the vertical line is Miner's sum 1." + more,
+                  fig)
