@@ -259,6 +259,10 @@ def test_what_an_engineer_signs_against_is_shown(matrix):
     assert "16.5 t/m" in freq["bridge case"].iloc[0]
     page = built["html"].read_text(encoding="utf-8")
     assert "non_structural_mass_kg_m = " not in page
+    # the governing case of every check names its mass case too, not the raw key's value
+    gov = _table(built, "governing").frame
+    assert "bridge.non_structural_mass_kg_m" not in gov
+    assert gov["mass case"].str.contains("mass bound, ").all()
     # the refinement log: the base round and one round of speeds added
     log = _table(built, "refinement")
     assert list(log.frame["round"]) == [0, 1]

@@ -14,7 +14,7 @@ import scipy.signal
 from vbi_mc.assess import columns as colname
 from vbi_mc.assess.codes import dynamic_analysis as dyn
 from vbi_mc.output.render import Figure, Table, pyplot
-from vbi_mc.output.report.data import bridge_keys, variants_of
+from vbi_mc.output.report.data import MASS, bridge_keys, variants_of
 from vbi_mc.output.report.style import legend_above, legend_right, line_style
 
 
@@ -107,6 +107,10 @@ def _governing_table(data):
     table["limit"] = table.value / table.utilisation.where(table.utilisation != 0)
     table["unit"] = [names[k].unit for k in table.check]
     table["verdict"] = np.where(table.utilisation <= 1.0, "met", "EXCEEDED")
+    for key in bridge_keys(data):          # a mass bound by what it is, not its raw key
+        if key in table and any((key, float(v)) in data.value_names for v in table[key]):
+            table[key] = [data.value_names.get((key, float(v)), v) for v in table[key]]
+            table = table.rename(columns={key: "mass case" if key == MASS else key})
     table = table.drop(columns=["pass", "case_id", "sample"]).rename(columns={
         "speed_kmh": "speed (km/h)", "utilisation": "utilisation (-)"})
     return Table("governing", "The train, speed and location that govern every EN 1990 A2 "
