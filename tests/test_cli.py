@@ -204,7 +204,7 @@ def test_the_examples_are_listed_printed_and_written(capsys, tmp_path):
     from vbi_mc.campaign import examples
 
     code, out, _ = run(capsys, "example")
-    assert code == 0 and examples.names() == ["default", "en1991_hslm", "paper"]
+    assert code == 0 and examples.names() == ["default", "en1991_hslm", "fatigue_life", "paper"]
     for name in examples.names():
         line = next(x for x in out.splitlines() if x.startswith(name + " "))
         assert len(line.split(None, 1)[1]) > 20          # a one-line description each
