@@ -222,7 +222,7 @@ def test_the_examples_are_listed_printed_and_written(capsys, tmp_path):
     assert code == 2 and "the file exists" in err and err.count("\n") == 1
     code, _, err = run(capsys, "example", "defualt")
     assert code == 2 and err == ("vbi-mc: error: example 'defualt' is unknown: allowed default, "
-                                 "en1991_hslm, paper\n")
+                                 "en1991_hslm, fatigue_life, paper\n")
 
 
 def test_the_examples_are_package_data_and_the_campaigns_folder_is_them():
