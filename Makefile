@@ -24,7 +24,7 @@ lint: $(STAMP)
 
 # the compiled step's variants are compiled side by side first (minutes on a fresh checkout)
 test: lint
-	$(BIN)/python -m vbi_mc.warmup 64x1 8x1 8x2
+	$(BIN)/python -m vbi_mc.warmup 8x1 8x2
 	$(BIN)/python -m pytest -q
 
 # validations that take minutes (subset simulation against crude Monte Carlo, 60 runs)

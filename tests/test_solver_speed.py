@@ -77,7 +77,8 @@ def _short_ktx_batch(n, seed):
 
 @pytest.mark.parametrize("n", [3, 48])
 def test_a_batch_equals_one_at_a_time_solves(n):
-    # 3 profiles run in one tile of 8 lanes, 48 in one tile of 64; the single solves in 8
+    # 3 profiles run in one tile of 8 lanes, 48 in one tile of 64 where that variant is
+    # compiled (make test-slow; make test leaves it out, and 48 run in six tiles of 8)
     bridge, passage, prof, kw = _short_ktx_batch(n, seed=11)
     hist, force = _histories(vm.simulate(bridge, passage, profiles=[prof], **kw))
     for j in sorted({0, n // 2, n - 1}):
@@ -91,7 +92,7 @@ def test_a_batch_equals_one_at_a_time_solves(n):
 def test_a_point_recording_is_bit_identical_whatever_the_batch(n):
     # the channels are computed lane by lane inside the step: a profile's histories, extremes
     # and vehicle peaks are the same to the last bit in a batch of 3 (a tile of 8 lanes), of
-    # 16 (two tiles of 8) and of 48 (one tile of 64)
+    # 16 (two tiles of 8) and of 48 (one tile of 64 where compiled, else six of 8)
     bridge, passage, prof, kw = _short_ktx_batch(n, seed=5)
 
     def recorded(p):
@@ -107,19 +108,18 @@ def test_a_point_recording_is_bit_identical_whatever_the_batch(n):
         np.testing.assert_array_equal(a, b[..., :3])
 
 
+def _recorded(bridge, passage, prof, kw):
+    store = extract.channels_needed(bridge, POINTS)
+    res = vm.simulate(bridge, passage, profiles=[prof], record=store, **kw)
+    return [store.hist, store.high, store.low, res._vehicle["peak_body_acceleration"]]
+
+
 def test_a_batch_waits_in_8_lanes_for_its_64_lane_variant(monkeypatch):
     # a 64-lane variant neither compiled nor cached is not compiled on the way (minutes): the
-    # solve restarts in 8-lane tiles, with the same results to the last bit
+    # solve restarts in 8-lane tiles, with the results of a batch in 8-lane tiles anyway
     bridge, passage, prof, kw = _short_ktx_batch(48, seed=2)
     seen = []
     check = variants.check
-
-    def recorded(ready):
-        store = extract.channels_needed(bridge, POINTS)
-        monkeypatch.setattr(variants, "ready", lambda args: ready)
-        with variants.allow_wide(False):
-            res = vm.simulate(bridge, passage, profiles=[prof], record=store, **kw)
-        return [store.hist, store.high, store.low, res._vehicle["peak_body_acceleration"]]
 
     def spy(args, width):
         ok = check(args, width)
@@ -127,15 +127,38 @@ def test_a_batch_waits_in_8_lanes_for_its_64_lane_variant(monkeypatch):
         return ok
 
     monkeypatch.setattr(variants, "check", spy)
-    wide = recorded(True)
-    assert seen == [(64, True)]
-    seen.clear()
-    narrow = recorded(False)
-    assert seen == [(64, False), (8, True)]
-    for a, b in zip(wide, narrow, strict=True):
-        np.testing.assert_array_equal(a, b)
+    monkeypatch.setattr(variants, "ready", lambda args: False)
+    with variants.allow_wide(False):
+        narrow = _recorded(bridge, passage, prof, kw)
+        assert seen == [(64, False), (8, True)]
+        seen.clear()
+        small = _recorded(bridge, passage, prof[:3], kw)      # one tile of 8 lanes
+        assert seen == [(8, True)]
+    for a, b in zip(small, narrow, strict=True):
+        np.testing.assert_array_equal(a, b[..., :3])
     with variants.allow_wide():
         assert variants.check(None, 64)          # allowed: compile on the way, not asked
+
+
+@pytest.mark.slow
+def test_64_lane_tiles_give_the_8_lane_results_to_the_last_bit(monkeypatch):
+    # make test does not compile the 64-lane step (minutes on 2 cores); here it is compiled
+    # if missing and its point recording compared with the 8-lane one, bit for bit
+    bridge, passage, prof, kw = _short_ktx_batch(48, seed=2)
+    with variants.allow_wide():
+        wide = _recorded(bridge, passage, prof, kw)
+    monkeypatch.setattr(variants, "ready", lambda args: False)
+    with variants.allow_wide(False):
+        narrow = _recorded(bridge, passage, prof, kw)
+    for a, b in zip(wide, narrow, strict=True):
+        np.testing.assert_array_equal(a, b)
+    bridge, passage, prof, kw = _short_ktx_batch(48, seed=11)
+    with variants.allow_wide():
+        hist, force = _histories(vm.simulate(bridge, passage, profiles=[prof], **kw))
+    for j in (0, 47):
+        h1, f1 = _histories(vm.simulate(bridge, passage, profiles=[prof[j]], **kw))
+        for got, want in ((hist[..., j], h1), (force[..., j], f1)):
+            np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9 * np.abs(want).max())
 
 
 def test_point_recording_and_full_recording_agree_with_the_residual_mode():

@@ -2,12 +2,13 @@
 
 The step is compiled per tile width (8 or 64 lanes) and per number of tracks carrying profiles
 (`vbi_mc.solve.kernel.variants`, `vbi_mc.solve.precompile`). The 64-lane variants, 1.8 times
-faster per profile, take minutes each: they are compiled only here, by ``make test`` and
-``make bench`` (which run this first), and by campaigns long enough to repay them. The variants
-compile side by side, one process per core, each running a few steps of a real passage, so that
-what it caches is exactly what a solve then loads. ``python -m vbi_mc.warmup 64x1 8x1`` compiles
-only the variants named (``make test`` leaves out the 64-lane step on two tracks, which no test
-needs: a solve without it runs in 8-lane tiles).
+faster per profile, take minutes each (217 s for one on 2 cores): they are compiled only here,
+by ``make bench`` (which runs this first), by the slow tests and by campaigns long enough to
+repay them. The variants compile side by side, one process per core, each running a few steps
+of a real passage, so that what it caches is exactly what a solve then loads.
+``python -m vbi_mc.warmup 8x1 8x2`` compiles only the variants named: ``make test`` compiles the
+8-lane ones (its solves run in 8-lane tiles, the same results; the 64-lane tiles are checked
+against them by ``make test-slow``).
 """
 
 from __future__ import annotations
