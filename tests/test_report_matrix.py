@@ -104,29 +104,29 @@ def campaign_text(shape):
     return "\n".join(out)
 
 
-# name: (shape, also PDF)
+# name: (shape, also PDF): every cell renders both; the flag lets a costly cell skip the PDF
 CELLS = {
     # the cases: the built-in bridge with points = ["B"], grid_mc and lhs
     "builtin_B_grid": (dict(bridge="builtin", points="one", models=["2d"], design="grid_mc"),
                        True),
     "builtin_B_lhs": (dict(bridge="builtin", points="one", models=["moving_force"],
-                           design="lhs"), False),
+                           design="lhs"), True),
     "builtin_3d_two_trains": (dict(bridge="builtin", models=["3d"], design="grid_mc", trains=2,
-                                   fatigue=True, dt=0.005), False),
+                                   fatigue=True, dt=0.005), True),
     "builtin_en1991": (dict(bridge="builtin", points="one", models=["moving_force"],
-                            design="en1991"), False),
+                            design="en1991"), True),
     "inline_force_fatigue": (dict(bridge="inline", models=["moving_force"], design="grid_mc",
-                                  fatigue=True, histories=False), False),
+                                  fatigue=True, histories=False), True),
     "inline_lhs_two_models_two_trains": (dict(bridge="inline",
                                               models=["moving_force", "static"], design="lhs",
-                                              trains=2), False),
+                                              trains=2), True),
     "inline_sobol_one_point": (dict(bridge="inline", models=["2d"], design="sobol",
-                                    points="one"), False),
+                                    points="one"), True),
     "inline_en1991_masses": (dict(bridge="inline", models=["moving_force"], design="en1991",
                                   trains=2, fatigue=True), True),
     "inline_ballasted": (dict(bridge="inline", models=["2d"], design="grid_mc",
-                              track="ballasted"), False),
-    "inline_subset": (dict(bridge="inline", models=["2d"], design="subset"), False),
+                              track="ballasted"), True),
+    "inline_subset": (dict(bridge="inline", models=["2d"], design="subset"), True),
 }
 TITLES = ["Inputs and provenance", "Verdict", "EN 1991-2 dynamic analysis", "Effect of speed",
           "Two trains", "Representative time histories", "Fatigue", "Reliability",
