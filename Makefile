@@ -3,23 +3,30 @@ PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
+DEV    := $(VENV)/.installed-dev
 CAMPAIGN ?= campaigns/default.toml
 
 .PHONY: all venv test test-slow lint campaign report bench clean
 
 all: test
 
-# The virtual environment is rebuilt whenever pyproject.toml changes. setuptools prints a
-# notice (a UserWarning) on every editable install; it says nothing about this project.
+# The virtual environment is rebuilt whenever pyproject.toml changes: the package for the
+# campaign, report and bench, and the test tools on top for lint and the tests (a campaign
+# does not wait for them). setuptools prints a notice (a UserWarning) on every editable
+# install; it says nothing about this project.
 $(STAMP): pyproject.toml
+	rm -f $(DEV)
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --upgrade pip
-	PYTHONWARNINGS=ignore::UserWarning $(BIN)/python -m pip install --quiet -e '.[dev]'
+	PYTHONWARNINGS=ignore::UserWarning $(BIN)/python -m pip install --quiet -e .
 	touch $(STAMP)
 
-venv: $(STAMP)
+$(DEV): $(STAMP)
+	PYTHONWARNINGS=ignore::UserWarning $(BIN)/python -m pip install --quiet -e '.[dev]'
+	touch $(DEV)
 
-lint: $(STAMP)
+venv: $(DEV)
+
+lint: $(DEV)
 	$(BIN)/ruff check vbi_mc tests
 
 # the compiled step's variants are compiled side by side first (minutes on a fresh checkout)
