@@ -18,9 +18,12 @@ def modal_midspan_acceleration(train, v, span, m, ei, zeta, modes, dt):
     for n in modes:
         w = (n * np.pi / span) ** 2 * math.sqrt(ei / m)
         force = 2.0 / (m * span) * np.where(on, loads * np.sin(n * np.pi * x / span), 0.0).sum(1)
-        system = scipy.signal.StateSpace([[0.0, 1.0], [-w * w, -2 * zeta * w]], [[0.0], [1.0]],
-                                         np.eye(2), [[0.0], [0.0]])
-        _, _, state = scipy.signal.lsim(system, force, t, interp=True)
-        q, qd = state[:, 0], state[:, 1]
-        acc += (force - 2 * zeta * w * qd - w * w * q) * math.sin(n * np.pi / 2)
+        # q̈ = f − 2ζω q̇ − ω² q as the output of the exact first-order-hold discretisation,
+        # filtered as a transfer function (what lsim computes, in compiled code)
+        a = np.array([[0.0, 1.0], [-w * w, -2 * zeta * w]])
+        ad, bd, cd, dd, _ = scipy.signal.cont2discrete(
+            (a, np.array([[0.0], [1.0]]), np.array([[-w * w, -2 * zeta * w]]), np.array([[1.0]])),
+            dt, method="foh")
+        num, den = scipy.signal.ss2tf(ad, bd, cd, dd)
+        acc += scipy.signal.lfilter(num[0], den, force) * math.sin(n * np.pi / 2)
     return np.abs(acc).max()
