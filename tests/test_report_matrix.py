@@ -101,6 +101,8 @@ def campaign_text(shape):
                 "height_m = -0.5", 'curve = "post-tensioning curved tendons in steel ducts"',
                 "modular_ratio = 5.5", "", "[fatigue.traffic]", "trains_per_day = 50",
                 "design_life_years = 100", ""]
+    # the tail fits' bootstrap goodness of fit is shown, with fewer refits than by default
+    out += ["[reliability]", "gof_samples = 19", ""]
     return "\n".join(out)
 
 
