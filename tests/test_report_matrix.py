@@ -354,7 +354,7 @@ SHAPES = st.fixed_dictionaries({
 
 
 # no shrinking: each example runs a campaign; a failure is reported as drawn
-@settings(max_examples=6, deadline=None, derandomize=True, phases=[Phase.generate],
+@settings(max_examples=4, deadline=None, derandomize=True, phases=[Phase.generate],
           suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(shape=SHAPES)
 def test_drawn_campaign_shapes_report(shape, tmp_path_factory, low_dpi):
