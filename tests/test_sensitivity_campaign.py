@@ -5,6 +5,7 @@ brute-force estimate of the same VBI model, the report's figure, and a user's sa
 import numpy as np
 import pandas as pd
 import pytest
+from campaign_texts import slab_bridge
 
 from vbi_mc import campaign, cli
 from vbi_mc.campaign.schema.values import SpecError
@@ -22,24 +23,7 @@ seed = 3
 model = "moving_force"
 dt = 0.004
 
-[bridge]
-element_lengths_m = [2.0, 2.0, 2.0, 2.0, 2.0, 2.0, 2.0, 2.0, 2.0, 2.0]
-supports_m = [0.0, 20.0]
-youngs_modulus_Pa = 3.4e10
-poisson_ratio = 0.2
-density_kg_m3 = 2500.0
-damping_ratio = 0.02
-tracks_m = [0.0]
-points_m = { M = 10.0 }
-
-[[bridge.sections]]
-area_m2 = 6.0
-inertia_m4 = 0.45
-torsion_constant_m4 = 9.0
-polar_inertia_m4 = 9.0
-y_top_m = 1.0
-y_bottom_m = 1.0
-
+""" + slab_bridge(inertia_m4=0.45) + """
 [train]
 kind = "ktx"
 n_passenger = 2
