@@ -115,3 +115,24 @@ def test_the_cache_keeps_a_few_cases_at_most(counted, monkeypatch):
 class _Blob:
     def __init__(self, n):
         self.a = np.zeros(n)
+
+
+def test_a_batch_memory_counts_the_case_cache_where_solves_fill_it(tmp_path, counted,
+                                                                   monkeypatch):
+    from vbi_mc.campaign import memory
+
+    def need(text, name):
+        path = tmp_path / f"{name}.toml"
+        path.write_text(text)
+        camp = campaign.load(path)
+        bridge, passages = camp.build({"speed_kmh": 250.0})
+        return memory.batch_memory(camp, passages[0].train, bridge)
+
+    coupled = need(BASE, "coupled")
+    force_text = (BASE.replace('model = "3d"', 'model = "moving_force"')
+                  .replace("profiles_per_case = 40", "profiles_per_case = 1"))
+    forces = need(force_text, "forces")
+    monkeypatch.setenv(case_cache.ENV, "0")
+    assert case_cache.budget() == 0
+    assert coupled - need(BASE, "off") == case_cache.MAX_BYTES      # the cache's whole budget
+    assert forces == need(force_text, "forces_off")                  # nothing kept there

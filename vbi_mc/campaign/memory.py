@@ -3,7 +3,9 @@
 `vbi_mc.campaign.loader` refuses a campaign whose batch would need more than its limit; the
 count follows what a solve holds: the recorded histories and the per-step irregularity arrays
 grow with the steps of a passage and the batch, the profiles with their length, and on a
-ballasted track the track's state and constant matrices with its DOFs.
+ballasted track the track's state and constant matrices with its DOFs. A worker that solves the
+coupled models on rigid track also keeps its last cases' coupling matrices
+(`vbi_mc.solve.case_cache`), up to that cache's budget, which is counted with the batch.
 """
 
 from __future__ import annotations
@@ -13,14 +15,15 @@ import math
 from vbi_mc.campaign.build import PAD
 from vbi_mc.campaign.sampling import extremes
 from vbi_mc.model.track_structure import TrackStructure
-from vbi_mc.solve import DEFAULT_RUN_OUT
+from vbi_mc.solve import DEFAULT_RUN_OUT, case_cache
 
 
 def batch_memory(camp, train, bridge):
     """Bytes one batch of ``camp.batch_size`` profiles needs, estimated from its sizes.
 
     The slowest speed and the largest dx give the longest passage; ``train`` is the longest
-    of the campaign's trains.
+    of the campaign's trains. The case cache's budget is included where the campaign's solves
+    fill it (the coupled models, 2d and 3d, on rigid track; `reused_bytes`).
     """
     speeds = extremes(camp.variables, "speed_kmh")
     dx = extremes(camp.variables, "dx_m")
@@ -44,7 +47,14 @@ def batch_memory(camp, train, bridge):
     if camp.track.model == "ballasted":
         total += _ballasted_memory(camp, bridge, approach + bridge.length + length
                                    + v * DEFAULT_RUN_OUT, batch)
-    return total
+    return total + reused_bytes(camp)
+
+
+def reused_bytes(camp):
+    """Bytes a worker may keep between batches for this campaign: the case cache's budget when
+    its solves couple vehicles to the bridge on rigid track (the only ones that fill it)."""
+    coupled = {"2d", "3d"} & set(camp.models)
+    return case_cache.budget() if coupled and camp.track.model != "ballasted" else 0
 
 
 def _ballasted_memory(camp, bridge, reach, batch):

@@ -63,6 +63,12 @@ def bypass():
         _LOCAL.bypass = before
 
 
+def budget():
+    """Bytes the cache may hold in one process beside the batch it solves: `MAX_BYTES`, or 0
+    when it is off (`vbi_mc.campaign.memory` counts it in a worker's memory)."""
+    return MAX_BYTES if enabled() else 0
+
+
 def builds():
     """Case-level builds in this process since the last `reset`: solves that reused nothing."""
     return _COUNTS["builds"]
