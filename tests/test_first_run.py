@@ -5,7 +5,7 @@ import io
 import pytest
 
 from vbi_mc.campaign import executors, first_run, loader, runner
-from vbi_mc.solve import precompile
+from vbi_mc.solve import kernel, precompile
 from vbi_mc.solve.kernel import variants
 
 TEXT = """\
@@ -46,11 +46,12 @@ def _campaign(batch=64, two=True, psd="sncf", model=""):
 def test_the_variants_a_campaign_needs():
     camp, cases = _campaign()
     assert first_run.wanted(camp, cases, 8) == [(8, 1), (8, 2)]
-    # the 64-lane tiles only where they repay minutes of compiling
+    # the wide tiles only where they repay minutes of compiling
     big = first_run.wanted(camp, cases, first_run.WIDE_PAYS_PASSAGES)
-    assert big == [(8, 1), (8, 2), (64, 1), (64, 2)]
-    camp, cases = _campaign(batch=32)
-    assert (64, 1) not in first_run.wanted(camp, cases, 10**6)
+    wide = kernel.WIDE
+    assert big == [(8, 1), (8, 2), (wide, 1), (wide, 2)]
+    camp, cases = _campaign(batch=16)                  # a batch that runs in 8-lane tiles
+    assert (wide, 1) not in first_run.wanted(camp, cases, 10**6)
     camp, cases = _campaign(two=False)
     assert first_run.wanted(camp, cases, 8) == [(8, 1)]
     camp, cases = _campaign(psd="none")          # smooth: one zero profile

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import vbi_mc as vm
-from vbi_mc import solve
+from vbi_mc import solve, vector_width
 from vbi_mc.assess import extract
 from vbi_mc.campaign import convergence
 from vbi_mc.excitation import psd, track
@@ -77,7 +77,7 @@ def _short_ktx_batch(n, seed):
 
 @pytest.mark.parametrize("n", [3, 48])
 def test_a_batch_equals_one_at_a_time_solves(n):
-    # 3 profiles run in one tile of 8 lanes, 48 in one tile of 64 where that variant is
+    # 3 profiles run in one tile of 8 lanes, 48 in wide tiles (32 or 64 lanes) where that variant is
     # compiled (make test-slow; make test leaves it out, and 48 run in six tiles of 8)
     bridge, passage, prof, kw = _short_ktx_batch(n, seed=11)
     hist, force = _histories(vm.simulate(bridge, passage, profiles=[prof], **kw))
@@ -92,7 +92,7 @@ def test_a_batch_equals_one_at_a_time_solves(n):
 def test_a_point_recording_is_bit_identical_whatever_the_batch(n):
     # the channels are computed lane by lane inside the step: a profile's histories, extremes
     # and vehicle peaks are the same to the last bit in a batch of 3 (a tile of 8 lanes), of
-    # 16 (two tiles of 8) and of 48 (one tile of 64 where compiled, else six of 8)
+    # 16 (two tiles of 8) and of 48 (wide tiles where compiled, else six of 8)
     bridge, passage, prof, kw = _short_ktx_batch(n, seed=5)
 
     def recorded(p):
@@ -114,8 +114,8 @@ def _recorded(bridge, passage, prof, kw):
     return [store.hist, store.high, store.low, res._vehicle["peak_body_acceleration"]]
 
 
-def test_a_batch_waits_in_8_lanes_for_its_64_lane_variant(monkeypatch):
-    # a 64-lane variant neither compiled nor cached is not compiled on the way (minutes): the
+def test_a_batch_waits_in_8_lanes_for_its_wide_variant(monkeypatch):
+    # a wide variant neither compiled nor cached is not compiled on the way (minutes): the
     # solve restarts in 8-lane tiles, with the results of a batch in 8-lane tiles anyway
     bridge, passage, prof, kw = _short_ktx_batch(48, seed=2)
     seen = []
@@ -130,19 +130,19 @@ def test_a_batch_waits_in_8_lanes_for_its_64_lane_variant(monkeypatch):
     monkeypatch.setattr(variants, "ready", lambda args: False)
     with variants.allow_wide(False):
         narrow = _recorded(bridge, passage, prof, kw)
-        assert seen == [(64, False), (8, True)]
+        assert seen == [(kernel.WIDE, False), (8, True)]
         seen.clear()
         small = _recorded(bridge, passage, prof[:3], kw)      # one tile of 8 lanes
         assert seen == [(8, True)]
     for a, b in zip(small, narrow, strict=True):
         np.testing.assert_array_equal(a, b[..., :3])
     with variants.allow_wide():
-        assert variants.check(None, 64)          # allowed: compile on the way, not asked
+        assert variants.check(None, kernel.WIDE)   # allowed: compile on the way, not asked
 
 
 @pytest.mark.slow
-def test_64_lane_tiles_give_the_8_lane_results_to_the_last_bit(monkeypatch):
-    # make test does not compile the 64-lane step (minutes on 2 cores); here it is compiled
+def test_wide_tiles_give_the_8_lane_results_to_the_last_bit(monkeypatch):
+    # make test does not compile the wide step (minutes on 2 cores); here it is compiled
     # if missing and its point recording compared with the 8-lane one, bit for bit
     bridge, passage, prof, kw = _short_ktx_batch(48, seed=2)
     with variants.allow_wide():
@@ -223,8 +223,11 @@ def test_mode_choice():
 
 def test_tile_width_and_lane_blocks():
     assert kernel.tile_width(1) == 8 and kernel.tile_width(16) == 8
-    assert kernel.tile_width(64) == 64 and kernel.tile_width(256) == 64
-    assert len(kernel.like(8)) == 1 and len(kernel.like(64)) == 8      # halves of 8 lanes
+    assert kernel.tile_width(64) == kernel.WIDE and kernel.tile_width(256) == kernel.WIDE
+    assert kernel.WIDTHS == (8, kernel.WIDE) and kernel.WIDE in (32, 64)
+    # 64 lanes where 512-bit vectors are asked for, 32 in 256-bit registers
+    assert kernel.WIDE == (64 if vector_width.PREFERRED else 32)
+    assert [len(kernel.like(w)) for w in (8, 32, 64)] == [1, 4, 8]      # halves of 8 lanes
 
 
 def test_convergence_study_reports_every_peak_quantity():

@@ -1,14 +1,16 @@
 """Compile every variant of the coupled step ahead: ``python -m vbi_mc.warmup``.
 
-The step is compiled per tile width (8 or 64 lanes) and per number of tracks carrying profiles
-(`vbi_mc.solve.kernel.variants`, `vbi_mc.solve.precompile`). The 64-lane variants, 1.8 times
-faster per profile, take minutes each (217 s for one on 2 cores): they are compiled only here,
+The step is compiled per tile width (8 lanes, and the wide tiles: 32 lanes with 256-bit
+vectors, 64 with 512-bit ones, `vbi_mc.solve.kernel.lanes.WIDE`) and per number of tracks carrying
+profiles (`vbi_mc.solve.kernel.variants`, `vbi_mc.solve.precompile`). The wide variants, 1.8 times
+faster per profile, take one to several minutes each (217 s for a 64-lane one on 2 cores, about
+a minute for a 32-lane one): they are compiled only here,
 by ``make bench`` (which runs this first), by the slow tests and by campaigns long enough to
 repay them. The variants compile side by side, one process per core, each running a few steps
 of a real passage, so that what it caches is exactly what a solve then loads.
 ``python -m vbi_mc.warmup 8x1 8x2`` compiles only the variants named: ``make test`` compiles the
-8-lane ones (its solves run in 8-lane tiles, the same results; the 64-lane tiles are checked
-against them by ``make test-slow``).
+8-lane ones (its solves run in 8-lane tiles, the same results; the wide tiles are checked
+against them by ``make test-slow``). A variant is named ``WIDTHxTRACKS``, ``32x1`` say.
 """
 
 from __future__ import annotations
@@ -17,13 +19,14 @@ import sys
 import time
 
 from vbi_mc.solve import precompile
+from vbi_mc.solve.kernel import WIDE
 
-# (tile width, tracks with profiles): the 64-lane ones first, the longest
-VARIANTS = ((64, 1), (64, 2), (8, 1), (8, 2))
+# (tile width, tracks with profiles): the wide ones first, the longest
+VARIANTS = ((WIDE, 1), (WIDE, 2), (8, 1), (8, 2))
 
 
 def parse(names):
-    """Variants named as ``64x1`` (tile width x tracks); none: all of them."""
+    """Variants named as ``32x1`` (tile width x tracks); none: all of them."""
     if not names:
         return VARIANTS
     out = []

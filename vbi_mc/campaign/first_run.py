@@ -6,8 +6,9 @@ line showed nothing; here the variants the campaign needs are compiled first, in
 processes, with a message saying so and how long it took, and the workers then load them. The
 progress line's rate and ETA start after it.
 
-The 64-lane tiles are compiled only for campaigns long enough to repay them: they take minutes
-to compile and save about 45 % of the solve per profile (8-lane tiles run 1.8 times slower,
+The wide tiles (`vbi_mc.solve.kernel.lanes.WIDE`: 32 or 64 lanes) are compiled only for
+campaigns long enough to repay them: they take one to several minutes to compile and save
+about 45 % of the solve per profile (8-lane tiles run 1.8 times slower,
 `vbi_mc.solve.kernel.lanes`), so at about 175 passages/s per process (``make bench``) they pay
 from roughly 100,000 passages on. Once compiled (here, or by ``python -m vbi_mc.warmup``) every
 campaign uses them.
@@ -19,10 +20,9 @@ import sys
 import threading
 import time
 
-from vbi_mc.solve import precompile
+from vbi_mc.solve import kernel, precompile
 
 WIDE_PAYS_PASSAGES = 100_000
-WIDE_BATCH = 64       # a batch of fewer profiles runs in 8-lane tiles anyway
 ANNOUNCE_AFTER_S = 2.0   # loading cached variants takes about a second
 
 
@@ -37,8 +37,9 @@ def wanted(camp, cases, passages):
             and cases.dx_m.notna().any()):
         tracks.append(2)
     widths = [8]
-    if camp.batch_size >= WIDE_BATCH and passages >= WIDE_PAYS_PASSAGES:
-        widths.append(64)
+    # a batch too small for a wide tile runs in 8-lane tiles anyway
+    if kernel.tile_width(camp.batch_size) == kernel.WIDE and passages >= WIDE_PAYS_PASSAGES:
+        widths.append(kernel.WIDE)
     return [(w, t) for w in widths for t in tracks]
 
 

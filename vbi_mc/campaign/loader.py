@@ -24,7 +24,7 @@ from vbi_mc.assess.extract import Detail
 from vbi_mc.campaign import build, point_designs, sampling, train_names
 from vbi_mc.campaign import time_step as steps
 from vbi_mc.campaign.definition import Campaign
-from vbi_mc.campaign.memory import batch_memory, reused_bytes
+from vbi_mc.campaign.memory import batch_memory, cache_note
 from vbi_mc.campaign.schema import messages, sections, tables
 from vbi_mc.campaign.schema.tables import UNCERTAIN
 from vbi_mc.campaign.schema.values import LIMITS, SpecError, excerpt, shorten
@@ -32,7 +32,7 @@ from vbi_mc.excitation import psd, track
 from vbi_mc.model.bridge import Bridge
 from vbi_mc.model.contact import HertzContact
 from vbi_mc.model.track_structure import TrackStructure
-from vbi_mc.solve import case_cache, profile_range
+from vbi_mc.solve import profile_range
 
 MAX_FILE_BYTES = 1 << 20
 MAX_BATCH_BYTES = float(os.environ.get("VBI_MC_MAX_BATCH_GIB", "4")) * 2**30
@@ -525,11 +525,9 @@ class Checker:
                             f"at most {LIMITS['passages']:.3g}")
         need = batch_memory(camp, train, bridge)
         if need > MAX_BATCH_BYTES:
-            cache = (f", {reused_bytes(camp) / 2**30:.3g} GiB of it the case cache "
-                     f"({case_cache.ENV}=0 turns it off)" if reused_bytes(camp) else "")
             raise SpecError(f"{self.path}: [campaign] dt = {camp.dt:g}, batch_size = "
                             f"{camp.batch_size}: one batch needs about {need / 2**30:.3g} GiB"
-                            f"{cache} (limit {MAX_BATCH_BYTES / 2**30:.3g} GiB, "
+                            f"{cache_note(camp)} (limit {MAX_BATCH_BYTES / 2**30:.3g} GiB, "
                             "VBI_MC_MAX_BATCH_GIB): raise dt or lower batch_size")
         self.n_passages = passages
 

@@ -66,3 +66,10 @@ def _ballasted_memory(camp, bridge, reach, batch):
     n_track = lines * per_m * (reach + 2 * st.margin)
     modes = 3 * (bridge.n_elements + 1)
     return n_track * (5 * batch + modes + 20 * per_m) * 8.0
+
+
+def cache_note(camp):
+    """What of a batch's memory is the case cache's, for the message refusing a batch."""
+    kept = reused_bytes(camp)
+    return (f", {kept / 2**30:.3g} GiB of it the case cache ({case_cache.ENV}=0 turns it off)"
+            if kept else "")

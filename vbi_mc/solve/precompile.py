@@ -1,7 +1,7 @@
 """Compiling the step's variants ahead of the solves that need them.
 
 `vbi_mc.solve.kernel.variants` says which variants exist and when a solve may compile the
-64-lane ones. Here: `solve_briefly` runs a few steps of a real passage in a given variant, so
+wide ones. Here: `solve_briefly` runs a few steps of a real passage in a given variant, so
 that it compiles (or loads) exactly what a campaign's solve then uses; `is_ready` finds out
 without compiling the step (a probe that stops at its first call); `missing` and
 `compile_ahead` serve ``python -m vbi_mc.warmup`` and a campaign's first run

@@ -422,7 +422,7 @@ class RigidTrack(Integrator):
     def run(self, recorder, width=None):
         """Integrate chunk by chunk; the recorder takes each chunk's outputs (B columns).
 
-        Tiles of ``width`` lanes (default `kernel.tile_width`); 64-lane tiles whose compiled
+        Tiles of ``width`` lanes (default `kernel.tile_width`); wide tiles whose compiled
         variant is not ready, and may not be compiled now, give way to 8-lane ones
         (`vbi_mc.solve.kernel.variants`: the results are the same)."""
         nb, nv, na, batch = self.nb, self.veh.n, self.coupled.size, self.batch

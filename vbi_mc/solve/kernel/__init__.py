@@ -5,7 +5,7 @@
 records (full or point recordings, vehicle peaks) and the recording done outside the step.
 """
 
-from vbi_mc.solve.kernel.lanes import WIDTHS, by_tile, compiled, like, tile_major, tile_width
+from vbi_mc.solve.kernel.lanes import WIDE, WIDTHS, by_tile, compiled, like, tile_major, tile_width
 from vbi_mc.solve.kernel.rows import (
     extremes,
     point_rows,
@@ -15,5 +15,5 @@ from vbi_mc.solve.kernel.rows import (
 )
 from vbi_mc.solve.kernel.step import run_chunk
 
-__all__ = ["WIDTHS", "by_tile", "compiled", "extremes", "like", "point_rows", "put_column",
+__all__ = ["WIDE", "WIDTHS", "by_tile", "compiled", "extremes", "like", "point_rows", "put_column",
            "residual_coefficients", "residual_mode", "run_chunk", "tile_major", "tile_width"]

@@ -1,18 +1,18 @@
 """Tiles of profiles in registers: the lane helpers and products of the compiled step (numba).
 
-The batch of track profiles is processed in tiles of W profiles (8 or 64, `tile_width`;
-tile-major state of shape (tiles, rows, W)). A tile row is a block of W lanes held in registers
-(a tuple of W/8 tuples of 8 floats), which LLVM's SLP vectoriser packs into vector
-instructions — `compiled` turns it on, numba leaves it off by default. The lanes do the same
-arithmetic in the same order, without fast-math (no reassociation), the multiply-adds of `axpy`
-fused explicitly (`_fma`), so a profile's result does not depend on the tile, its width, the
-batch or its size.
+The batch of track profiles is processed in tiles of W profiles (8, or `WIDE`: 32 lanes with
+256-bit vectors, 64 with 512-bit ones; `tile_width`; tile-major state of shape (tiles, rows, W)).
+A tile row is a block of W lanes held in registers (a tuple of W/8 tuples of 8 floats), which
+LLVM's SLP vectoriser packs into vector instructions — `compiled` turns it on, numba leaves it
+off by default. The lanes do the same arithmetic in the same order, without fast-math (no
+reassociation), the multiply-adds of `axpy` fused explicitly (`_fma`), so a profile's result
+does not depend on the tile, its width, the batch or its size.
 
 The helpers are generic over the block width (numba overloads, resolved when compiling):
 ``get``/``put`` a row of a tile, ``get3``/``put3`` of a 3-D array seen by tile, ``fill``,
 ``axpy`` (t + v·u, fused), ``scale``, ``lin2`` (a·u + b·w), ``sub``, ``minimum``, ``maximum``,
 ``unloading`` ((P − F)/P), ``absolute`` and ``hermite`` (cubic Hermite interpolation); the
-products ``gemm``, ``gemm_rows``, ``csr`` and ``band_solve`` are built on them.
+products of a matrix and a tile are built on them in `vbi_mc.solve.kernel.tile_products`.
 """
 
 from __future__ import annotations
@@ -22,6 +22,8 @@ import contextlib
 import numba
 from numba.core import types
 from numba.extending import intrinsic, overload
+
+from vbi_mc import vector_width
 
 OPTIONS = dict(cache=True, nogil=True)
 jit = numba.njit(**OPTIONS)
@@ -48,26 +50,34 @@ def compiled():
 # ----------------------------------------------------------------------------- lanes
 #
 # A row of a tile is a block of lanes held in registers: a tuple of H halves of 8 floats
-# (H = 1 for 8 lanes, 8 for 64). The helpers below are generic over H (numba overloads,
+# (H = 1 for 8 lanes, 4 for 32, 8 for 64). The helpers below are generic over H (numba overloads,
 # resolved when compiling); ``like`` is a block of the tile's width that only carries the type,
 # and ``o`` is the column of a block's first lane. A flat tuple of halves (not a nested one) is
 # what LLVM keeps in registers best.
 
-WIDTHS = (8, 64)   # the tile widths compiled
+# The wide tile fills about half the vector registers with one tile row: 64 lanes in 512-bit
+# registers (32 of them on AVX-512, `vbi_mc.vector_width`), 32 lanes in 256-bit ones (16 on AVX2),
+# where a 64-lane row alone takes all of them. On this project's AVX2 machine
+# the 32-lane step ran 0-15 % faster than the 64-lane one in five interleaved runs (mean 7 %,
+# the same results to the last bit) and compiles in about a minute instead of two to five.
+WIDE = 64 if vector_width.PREFERRED else 32
+WIDTHS = (8, WIDE)   # the tile widths compiled
+LANE_WIDTHS = (8, 32, 64)   # the widths the lane helpers are written for
 
 
 def like(width):
-    """A block of ``width`` (8 or 64) lanes of zeros: the kernel's type argument ``like``."""
-    if width not in WIDTHS:
-        raise ValueError(f"tile width {width} is not one of {WIDTHS}")
+    """A block of ``width`` (8, 32 or 64) lanes of zeros: the kernel's type argument ``like``."""
+    if width not in LANE_WIDTHS:
+        raise ValueError(f"tile width {width} is not one of {LANE_WIDTHS}")
     return ((0.0,) * 8,) * (width // 8)
 
 
 def tile_width(batch):
-    """The tile width for a batch: 64 lanes run about 1.8 times faster per profile than 8 (the
-    scalar work of a step is shared by more lanes), so 64 unless padding to it wastes more."""
+    """The tile width for a batch: `WIDE` lanes run about 1.8 times faster per profile than 8
+    (the scalar work of a step is shared by more lanes), so `WIDE` unless padding to it wastes
+    more."""
     pad = {w: -(-batch // w) * w for w in WIDTHS}
-    return 64 if pad[64] < 1.8 * pad[8] else 8
+    return WIDE if pad[WIDE] < 1.8 * pad[8] else 8
 
 
 def tile_major(a, width):
@@ -257,6 +267,10 @@ def _ov_get(a, i, like, o):
         def impl(a, i, like, o):
             return (_get8(a, i, o),)
         return impl
+    if n == 4:
+        def impl(a, i, like, o):
+            return (_get8(a, i, o), _get8(a, i, o + 8), _get8(a, i, o + 16), _get8(a, i, o + 24))
+        return impl
     if n == 8:
         def impl(a, i, like, o):
             return (
@@ -271,6 +285,13 @@ def _ov_put(a, i, o, u):
     if n == 1:
         def impl(a, i, o, u):
             _put8(a, i, o, u[0])
+        return impl
+    if n == 4:
+        def impl(a, i, o, u):
+            _put8(a, i, o, u[0])
+            _put8(a, i, o + 8, u[1])
+            _put8(a, i, o + 16, u[2])
+            _put8(a, i, o + 24, u[3])
         return impl
     if n == 8:
         def impl(a, i, o, u):
@@ -292,6 +313,11 @@ def _ov_get3(a, d, i, t, like, o):
         def impl(a, d, i, t, like, o):
             return (_get8_3(a, d, i, t, o),)
         return impl
+    if n == 4:
+        def impl(a, d, i, t, like, o):
+            return (_get8_3(a, d, i, t, o), _get8_3(a, d, i, t, o + 8),
+                _get8_3(a, d, i, t, o + 16), _get8_3(a, d, i, t, o + 24))
+        return impl
     if n == 8:
         def impl(a, d, i, t, like, o):
             return (
@@ -308,6 +334,13 @@ def _ov_put3(a, d, i, t, o, u):
     if n == 1:
         def impl(a, d, i, t, o, u):
             _put8_3(a, d, i, t, o, u[0])
+        return impl
+    if n == 4:
+        def impl(a, d, i, t, o, u):
+            _put8_3(a, d, i, t, o, u[0])
+            _put8_3(a, d, i, t, o + 8, u[1])
+            _put8_3(a, d, i, t, o + 16, u[2])
+            _put8_3(a, d, i, t, o + 24, u[3])
         return impl
     if n == 8:
         def impl(a, d, i, t, o, u):
@@ -329,6 +362,10 @@ def _ov_fill(v, like):
         def impl(v, like):
             return (_fill8(v),)
         return impl
+    if n == 4:
+        def impl(v, like):
+            return (_fill8(v), _fill8(v), _fill8(v), _fill8(v))
+        return impl
     if n == 8:
         def impl(v, like):
             return (
@@ -343,6 +380,11 @@ def _ov_axpy(t, v, u):
     if n == 1:
         def impl(t, v, u):
             return (_axpy8(t[0], v, u[0]),)
+        return impl
+    if n == 4:
+        def impl(t, v, u):
+            return (_axpy8(t[0], v, u[0]), _axpy8(t[1], v, u[1]), _axpy8(t[2], v, u[2]),
+                _axpy8(t[3], v, u[3]))
         return impl
     if n == 8:
         def impl(t, v, u):
@@ -360,6 +402,10 @@ def _ov_scale(v, u):
         def impl(v, u):
             return (_scale8(v, u[0]),)
         return impl
+    if n == 4:
+        def impl(v, u):
+            return (_scale8(v, u[0]), _scale8(v, u[1]), _scale8(v, u[2]), _scale8(v, u[3]))
+        return impl
     if n == 8:
         def impl(v, u):
             return (
@@ -374,6 +420,11 @@ def _ov_lin2(a, u, b, w):
     if n == 1:
         def impl(a, u, b, w):
             return (_lin28(a, u[0], b, w[0]),)
+        return impl
+    if n == 4:
+        def impl(a, u, b, w):
+            return (_lin28(a, u[0], b, w[0]), _lin28(a, u[1], b, w[1]), _lin28(a, u[2], b, w[2]),
+                _lin28(a, u[3], b, w[3]))
         return impl
     if n == 8:
         def impl(a, u, b, w):
@@ -391,6 +442,10 @@ def _ov_sub(t, u):
         def impl(t, u):
             return (_sub8(t[0], u[0]),)
         return impl
+    if n == 4:
+        def impl(t, u):
+            return (_sub8(t[0], u[0]), _sub8(t[1], u[1]), _sub8(t[2], u[2]), _sub8(t[3], u[3]))
+        return impl
     if n == 8:
         def impl(t, u):
             return (
@@ -405,6 +460,10 @@ def _ov_minimum(t, u):
     if n == 1:
         def impl(t, u):
             return (_min8(t[0], u[0]),)
+        return impl
+    if n == 4:
+        def impl(t, u):
+            return (_min8(t[0], u[0]), _min8(t[1], u[1]), _min8(t[2], u[2]), _min8(t[3], u[3]))
         return impl
     if n == 8:
         def impl(t, u):
@@ -421,6 +480,10 @@ def _ov_maximum(t, u):
         def impl(t, u):
             return (_max8(t[0], u[0]),)
         return impl
+    if n == 4:
+        def impl(t, u):
+            return (_max8(t[0], u[0]), _max8(t[1], u[1]), _max8(t[2], u[2]), _max8(t[3], u[3]))
+        return impl
     if n == 8:
         def impl(t, u):
             return (
@@ -435,6 +498,10 @@ def _ov_unloading(p, f):
     if n == 1:
         def impl(p, f):
             return (_unload8(p, f[0]),)
+        return impl
+    if n == 4:
+        def impl(p, f):
+            return (_unload8(p, f[0]), _unload8(p, f[1]), _unload8(p, f[2]), _unload8(p, f[3]))
         return impl
     if n == 8:
         def impl(p, f):
@@ -451,6 +518,10 @@ def _ov_absolute(u):
         def impl(u):
             return (_abs8(u[0]),)
         return impl
+    if n == 4:
+        def impl(u):
+            return (_abs8(u[0]), _abs8(u[1]), _abs8(u[2]), _abs8(u[3]))
+        return impl
     if n == 8:
         def impl(u):
             return (
@@ -466,6 +537,12 @@ def _ov_hermite(w, s0, s1, t0, t1):
         def impl(w, s0, s1, t0, t1):
             return (_hermite8(w, s0[0], s1[0], t0[0], t1[0]),)
         return impl
+    if n == 4:
+        def impl(w, s0, s1, t0, t1):
+            return (_hermite8(w, s0[0], s1[0], t0[0], t1[0]),
+                _hermite8(w, s0[1], s1[1], t0[1], t1[1]),
+                _hermite8(w, s0[2], s1[2], t0[2], t1[2]), _hermite8(w, s0[3], s1[3], t0[3], t1[3]))
+        return impl
     if n == 8:
         def impl(w, s0, s1, t0, t1):
             return (
@@ -474,67 +551,3 @@ def _ov_hermite(w, s0, s1, t0, t1):
                 _hermite8(w, s0[4], s1[4], t0[4], t1[4]), _hermite8(w, s0[5], s1[5], t0[5], t1[5]),
                 _hermite8(w, s0[6], s1[6], t0[6], t1[6]), _hermite8(w, s0[7], s1[7], t0[7], t1[7]))
         return impl
-
-
-# ----------------------------------------------------------------------------- products
-
-
-@jit
-def gemm(out, mats, i, m, n, x, like, o=0):
-    """out[o + j] += Σ_{k<m} mats[i, k, j]·x[k] (j < n): step i's matrix (stored transposed)
-    times a tile. Each output row is summed in registers over k (in increasing k), then stored
-    once. Indexing ``mats`` in place, not through a view, keeps reference counting out of the
-    step."""
-    for j in range(n):
-        t = get(out, o + j, like, 0)
-        for k in range(m):
-            t = axpy(t, mats[i, k, j], get(x, k, like, 0))
-        put(out, o + j, 0, t)
-
-
-@jit
-def gemm_rows(out, rows, span, act, i, n, x, like):
-    """out[m] += Σ_{k<n} rows[a, m]·x[k], a = act[i, k]: gathered rows of a dense matrix times a
-    tile, each row over its non-zero span ``span[a]`` = (first, end), summed in increasing k."""
-    lo, hi = out.shape[0], 0
-    for k in range(n):
-        a = act[i, k]
-        lo, hi = min(lo, span[a, 0]), max(hi, span[a, 1])
-    for m in range(lo, hi):
-        t = get(out, m, like, 0)
-        for k in range(n):
-            a = act[i, k]
-            if span[a, 0] <= m < span[a, 1]:
-                t = axpy(t, rows[a, m], get(x, k, like, 0))
-        put(out, m, 0, t)
-
-
-@jit
-def csr(out, indptr, indices, data, x, accumulate, like):
-    """out (=|+=) A·x for A in CSR form and a tile x."""
-    for i in range(out.shape[0]):
-        t = get(out, i, like, 0) if accumulate else fill(0.0, like)
-        for k in range(indptr[i], indptr[i + 1]):
-            t = axpy(t, data[k], get(x, indices[k], like, 0))
-        put(out, i, 0, t)
-
-
-@jit
-def band_solve(x, low, inv_diag, like):
-    """Solve L·Lᵀ·x = b in place for a tile; ``low[k, j] = L[j + k, j]``, inv_diag = 1/L[j, j]."""
-    n = x.shape[0]
-    w = low.shape[0] - 1
-    for i in range(n):
-        t = get(x, i, like, 0)
-        for k in range(1, min(w, i) + 1):
-            v = low[k, i - k]
-            if v != 0.0:
-                t = axpy(t, -v, get(x, i - k, like, 0))
-        put(x, i, 0, scale(inv_diag[i], t))
-    for i in range(n - 1, -1, -1):
-        t = get(x, i, like, 0)
-        for k in range(1, min(w, n - 1 - i) + 1):
-            v = low[k, i]
-            if v != 0.0:
-                t = axpy(t, -v, get(x, i + k, like, 0))
-        put(x, i, 0, scale(inv_diag[i], t))

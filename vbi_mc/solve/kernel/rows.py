@@ -17,7 +17,6 @@ from vbi_mc.solve.kernel.lanes import (
     absolute,
     axpy,
     fill,
-    gemm,
     get,
     get3,
     jit,
@@ -30,6 +29,7 @@ from vbi_mc.solve.kernel.lanes import (
     sub,
     unloading,
 )
+from vbi_mc.solve.kernel.tile_products import gemm
 
 
 @jit

@@ -28,11 +28,7 @@ from __future__ import annotations
 
 from vbi_mc.solve.kernel.lanes import (
     axpy,
-    band_solve,
-    csr,
     fill,
-    gemm,
-    gemm_rows,
     get,
     get3,
     hermite,
@@ -44,6 +40,7 @@ from vbi_mc.solve.kernel.lanes import (
     sub,
 )
 from vbi_mc.solve.kernel.rows import channels, record, record_peaks
+from vbi_mc.solve.kernel.tile_products import band_solve, csr, gemm, gemm_rows
 
 # ----------------------------------------------------------------------------- the step
 #

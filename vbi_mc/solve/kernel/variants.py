@@ -1,14 +1,14 @@
 """The compiled variants of the step: which exist, which a solve may use, compiling them ahead.
 
-numba compiles `vbi_mc.solve.kernel.run_chunk` once per tile width (8 or 64 lanes) and per
+numba compiles `vbi_mc.solve.kernel.run_chunk` once per tile width (8 lanes or `WIDE`) and per
 number of tracks carrying profiles, and caches each on disk (``__pycache__`` beside the source,
 or numba's per-user cache where the package is not writable). On a 2-core machine the 8-lane
-variants take about a minute together, the 64-lane ones several minutes each (a tile row of 64
-lanes is unrolled into a block of registers, and LLVM's time grows with it). The 64-lane tiles
-run about 1.8 times faster per profile, which repays their compile only over tens of thousands
-of passages: a first campaign should not wait for them.
+variants take about a minute together, the wide ones (32 lanes on AVX2, 64 with 512-bit vectors)
+one to several minutes each (a tile row is unrolled into a block of registers, and LLVM's time
+grows with it). The wide tiles run about 1.8 times faster per profile, which repays their
+compile only over tens of thousands of passages: a first campaign should not wait for them.
 
-So a solve takes 64-lane tiles only where that variant is ready (compiled in this process or
+So a solve takes wide tiles only where that variant is ready (compiled in this process or
 found in the cache) or compiling it is allowed (`allow_wide`: ``python -m vbi_mc.warmup``,
 ``make test``, ``make bench`` and long campaigns); otherwise 8-lane tiles, whose results are the
 same to the last bit (`vbi_mc.solve.kernel.lanes`). `vbi_mc.solve.precompile` finds which
@@ -29,7 +29,7 @@ _PROBE = None        # while probing: where `check` puts what it found
 
 @contextlib.contextmanager
 def allow_wide(allowed=True):
-    """Within the block, a solve may compile the 64-lane variant it needs (minutes, once)."""
+    """Within the block, a solve may compile the wide variant it needs (minutes, once)."""
     global _ALLOW_WIDE
     old, _ALLOW_WIDE = _ALLOW_WIDE, allowed
     try:
@@ -75,7 +75,7 @@ def probing():
 
 def check(args, width):
     """Called by the integrator before its first step with the step's arguments: False when
-    its 64-lane tiles should give way to 8-lane ones (not ready, not allowed to compile)."""
+    its wide tiles should give way to 8-lane ones (not ready, not allowed to compile)."""
     if _PROBE is not None:
         _PROBE.append(ready(args))
         raise Probed
