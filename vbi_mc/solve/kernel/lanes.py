@@ -59,7 +59,7 @@ def compiled():
 # registers (32 of them on AVX-512, `vbi_mc.vector_width`), 32 lanes in 256-bit ones (16 on AVX2),
 # where a 64-lane row alone takes all of them. On this project's AVX2 machine
 # the 32-lane step ran 0-15 % faster than the 64-lane one in five interleaved runs (mean 7 %,
-# the same results to the last bit) and compiles in about a minute instead of two to five.
+# the same results to the last bit) and compiled in 131-143 s instead of 217-300 s.
 WIDE = 64 if vector_width.PREFERRED else 32
 WIDTHS = (8, WIDE)   # the tile widths compiled
 LANE_WIDTHS = (8, 32, 64)   # the widths the lane helpers are written for
