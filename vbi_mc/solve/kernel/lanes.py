@@ -62,6 +62,11 @@ def compiled():
 # the same results to the last bit) and compiled in 131-143 s instead of 217-300 s.
 WIDE = 64 if vector_width.PREFERRED else 32
 WIDTHS = (8, WIDE)   # the tile widths compiled
+# Where a step holds several tile rows at once (the six profile samples of one Hermite
+# interpolation, a state and its history vector, a running high and low), it works through the
+# tile 8 lanes at a time: a 32-lane row fills 8 of AVX2's 16 vector registers, so two live rows
+# already spill to the stack. Each lane's arithmetic is the same either way.
+EIGHT = ((0.0,) * 8,)   # the ``like`` of a block of 8 lanes
 LANE_WIDTHS = (8, 32, 64)   # the widths the lane helpers are written for
 
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from vbi_mc.solve.kernel.lanes import (
+    EIGHT,
     absolute,
     axpy,
     fill,
@@ -91,9 +92,10 @@ def channels(rows_t, residual, targets, buffers, s, p, i, tile, n, eta, pb, forc
         if h >= 0:
             put3(hist, k0 + i, h, tile, 0, get(y, r, like, 0))
         if e >= 0:
-            v = get(y, r, like, 0)
-            put3(high, 0, e, tile, 0, maximum(get3(high, 0, e, tile, like, 0), v))
-            put3(low, 0, e, tile, 0, minimum(get3(low, 0, e, tile, like, 0), v))
+            for o in range(0, 8 * len(like), 8):
+                v = get(y, r, EIGHT, o)
+                put3(high, 0, e, tile, o, maximum(get3(high, 0, e, tile, EIGHT, o), v))
+                put3(low, 0, e, tile, o, minimum(get3(low, 0, e, tile, EIGHT, o), v))
 
 
 @jit

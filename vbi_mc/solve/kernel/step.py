@@ -27,6 +27,7 @@ records is in `vbi_mc.solve.kernel.rows`.
 from __future__ import annotations
 
 from vbi_mc.solve.kernel.lanes import (
+    EIGHT,
     axpy,
     fill,
     get,
@@ -64,25 +65,28 @@ def _irregularity(q, mr2, idx, hw, win, gam, on, order, start, i, tile, profiles
         a = order[e]
         put(q, a, 0, zero)
         put(mr2, a, 0, zero)
+    zero8 = fill(0.0, EIGHT)
     slot = 0
     for s in profiles:
         for e in range(start[slot], start[slot + 1]):
             a = order[e]
             j = idx[i, a]
             w = (hw[i, a, 0], hw[i, a, 1], hw[i, a, 2], hw[i, a, 3])
-            d0, d1 = get3(s, 0, j, tile, like, 0), get3(s, 1, j, tile, like, 0)
-            d2, e0 = get3(s, 2, j, tile, like, 0), get3(s, 0, j + 1, tile, like, 0)
-            e1, e2 = get3(s, 1, j + 1, tile, like, 0), get3(s, 2, j + 1, tile, like, 0)
-            u0 = hermite(w, d0, d1, e0, e1)
-            u1 = hermite(w, d1, d2, e1, e2)
-            put(q, a, 0, axpy(scale(win[i, a, 0], u0), win[i, a, 1], u1))
-            if full or on[i, a]:
-                u2 = hermite(w, d2, get3(s, 3, j, tile, like, 0), e2,
-                              get3(s, 3, j + 1, tile, like, 0))
-                put(mr2, a, 0, axpy(axpy(scale(gam[i, a, 0], u0), gam[i, a, 1], u1),
-                                   gam[i, a, 2], u2))
-            else:
-                put(mr2, a, 0, zero)
+            bridge = full or on[i, a]
+            for h in range(0, 8 * len(like), 8):
+                d0, d1 = get3(s, 0, j, tile, EIGHT, h), get3(s, 1, j, tile, EIGHT, h)
+                d2, e0 = get3(s, 2, j, tile, EIGHT, h), get3(s, 0, j + 1, tile, EIGHT, h)
+                e1, e2 = get3(s, 1, j + 1, tile, EIGHT, h), get3(s, 2, j + 1, tile, EIGHT, h)
+                u0 = hermite(w, d0, d1, e0, e1)
+                u1 = hermite(w, d1, d2, e1, e2)
+                put(q, a, h, axpy(scale(win[i, a, 0], u0), win[i, a, 1], u1))
+                if bridge:
+                    u2 = hermite(w, d2, get3(s, 3, j, tile, EIGHT, h), e2,
+                                  get3(s, 3, j + 1, tile, EIGHT, h))
+                    put(mr2, a, h, axpy(axpy(scale(gam[i, a, 0], u0), gam[i, a, 1], u1),
+                                        gam[i, a, 2], u2))
+                else:
+                    put(mr2, a, h, zero8)
         slot += 1
 
 
@@ -148,9 +152,10 @@ def _bridge(eta, ffd, cm, dinv, yt, force, i, n, sb, pb, like):
 def _newmark(s, p, u, k1, k2, k3, like):
     """Next history vectors of a tile: p ← k2·u − k3·s − p, s ← k1·u − s."""
     for m in range(u.shape[0]):
-        um, sm = get(u, m, like, 0), get(s, m, like, 0)
-        put(p, m, 0, sub(lin2(k2, um, k3, sm), get(p, m, like, 0)))
-        put(s, m, 0, lin2(k1, um, 1.0, sm))
+        for h in range(0, 8 * len(like), 8):
+            um, sm = get(u, m, EIGHT, h), get(s, m, EIGHT, h)
+            put(p, m, h, sub(lin2(k2, um, k3, sm), get(p, m, EIGHT, h)))
+            put(s, m, h, lin2(k1, um, 1.0, sm))
 
 
 
