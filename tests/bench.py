@@ -5,7 +5,8 @@ so every section prints ratios measured in the same run beside its timings, and 
 product rate of one core (a 2000 x 2000 dgemm) at the start and at the end.
 
 Sections (``python tests/bench.py [section ...]``): ``matmul``, ``single`` (P1: one smooth
-passage), ``batch`` (P2: 256 profiles; 1 and 2 workers; peak memory; the largest change of any
+passage), ``batch`` (P2: 256 profiles; 1 and 2 workers, the workers also over 4 batches in a
+row; peak memory; the largest change of any
 peak quantity against ``modes="all"``; flops per profile-step), ``memory`` (the README's
 64-profile example), ``campaign`` (run_unit against simulate for a moving-force campaign),
 ``profiles`` (track generation), ``ballasted`` (the ballasted track's cost per passage beside the
@@ -29,6 +30,7 @@ import numpy as np  # noqa: E402
 import vbi_mc as vm  # noqa: E402
 
 PATHS = (("new", None), ("all", "all"))   # (label, modes)
+REPEAT = 4          # batches each of two workers solves in a row (P2)
 STATE = {}
 
 
@@ -154,10 +156,10 @@ def _two_workers(args, modes):
         return time.perf_counter() - t0          # includes sending the profiles to the workers
 
 
-def _half_in_worker(n, k, modes, start_at=None):
+def _half_in_worker(n, k, modes, start_at=None, repeat=1):
     """One worker's half of the batch, its profiles made in the worker as a campaign's worker
-    makes them (from the seed), its simulate call started at ``start_at`` (wall clock) when
-    given: (seconds the set-up took, start, end of simulate)."""
+    makes them (from the seed), solved ``repeat`` times back to back from ``start_at`` (wall
+    clock) when given: (seconds the set-up took, start, end of the last simulate)."""
     t0 = time.time()
     bridge, passage, prof, points = _batch_setup(n)
     half = (bridge, passage, prof[list(range(k, n, 2))], points)
@@ -165,14 +167,18 @@ def _half_in_worker(n, k, modes, start_at=None):
     while start_at is not None and time.time() < start_at:
         time.sleep(1e-3)
     start = time.time()
-    _solve(half, modes)
+    for _ in range(repeat):
+        _solve(half, modes)
     return setup, start, time.time()
 
 
-def _two_workers_local(n, modes):
+def _two_workers_local(n, modes, repeat=1):
     """Wall time from the first worker's start of simulate to the last one's end, both started
     at the same moment after making their profiles: the solver on two cores, without sending
-    profiles (what `_two_workers` also counts) or waiting for the slower set-up.
+    profiles (what `_two_workers` also counts) or waiting for the slower set-up. With
+    ``repeat`` > 1 each worker solves its half that many times in a row, as a campaign's
+    workers take batch after batch: the two are then rarely in the same part of a solve at
+    once, as they are when both start it together.
 
     The warm-up solves a batch of the same size, so that each worker has loaded the compiled
     step of the same tile width before the timed call."""
@@ -181,7 +187,8 @@ def _two_workers_local(n, modes):
     with parallel_config(backend="loky", n_jobs=2, inner_max_num_threads=1):
         warm = Parallel()(delayed(_half_in_worker)(n, k, modes) for k in (0, 1))
         start_at = time.time() + 1.5 * max(w[0] for w in warm) + 1.0
-        spans = Parallel()(delayed(_half_in_worker)(n, k, modes, start_at) for k in (0, 1))
+        spans = Parallel()(delayed(_half_in_worker)(n, k, modes, start_at, repeat)
+                           for k in (0, 1))
     return max(e for *_, e in spans) - min(s for _, s, _ in spans)
 
 
@@ -212,6 +219,7 @@ def bench_batch():
         sec, kernel_s, table = min(runs, key=lambda r: r[0])
         rows[label] = dict(sec=sec, table=table, kernel=kernel_s, two=_two_workers(args, modes),
                            local=_two_workers_local(n, modes),
+                           batches=_two_workers_local(n, modes, REPEAT) / REPEAT,
                            peak=_peak_memory(lambda m=modes: _solve(args, m)))
     new, ref = rows["new"], rows["all"]
     change = convergence.relative_change(new["table"], ref["table"])
@@ -223,16 +231,21 @@ def bench_batch():
           "workers, 'made' has each make its")
     print("own from the seed (as a campaign's workers do), both started at once, from the first "
           "start to the last end.")
+    print(f"'x{REPEAT}': each worker makes its half and solves it {REPEAT} times in a row "
+          "(wall time from the first start to the last end, per batch of 256).")
     print(f"  {'path':<16}{'1 process':>12}{'passages/s':>12}{'2 sent':>10}{'passages/s':>12}"
-          f"{'2 made':>10}{'passages/s':>12}{'peak MiB':>10}")
+          f"{'2 made':>10}{'passages/s':>12}{'2 made x' + str(REPEAT):>12}{'passages/s':>12}"
+          f"{'peak MiB':>10}")
     for label, modes in PATHS:
         r = rows[label]
         print(f"  {label + ' (modes=' + str(modes) + ')':<16}{r['sec']:>10.2f} s"
               f"{n / r['sec']:>12.1f}{r['two']:>8.2f} s{n / r['two']:>12.1f}"
-              f"{r['local']:>8.2f} s{n / r['local']:>12.1f}{r['peak'] / 2**20:>10.0f}")
+              f"{r['local']:>8.2f} s{n / r['local']:>12.1f}{r['batches']:>10.2f} s"
+              f"{n / r['batches']:>12.1f}{r['peak'] / 2**20:>10.0f}")
     print(f"  ratio all / new: 1 process {ref['sec'] / new['sec']:.2f}, 2 workers sent "
-          f"{ref['two'] / new['two']:.2f}, made {ref['local'] / new['local']:.2f}; 2 workers "
-          f"made / 1 process (new): {new['sec'] / new['local']:.2f}")
+          f"{ref['two'] / new['two']:.2f}, made {ref['local'] / new['local']:.2f}, made "
+          f"x{REPEAT} {ref['batches'] / new['batches']:.2f}; 2 workers / 1 process (new): made "
+          f"{new['sec'] / new['local']:.2f}, made x{REPEAT} {new['sec'] / new['batches']:.2f}")
     print(f"  largest change of any peak quantity, new against all: {100 * change.max():.3f} % "
           f"({change.idxmax()}); contact force {100 * change['contact_force_min_N']:.3f} %, "
           f"unloading {100 * change['unloading_ratio_max']:.3f} %")

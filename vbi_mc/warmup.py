@@ -3,8 +3,8 @@
 The step is compiled per tile width (8 lanes, and the wide tiles: 32 lanes with 256-bit
 vectors, 64 with 512-bit ones, `vbi_mc.solve.kernel.lanes.WIDE`) and per number of tracks carrying
 profiles (`vbi_mc.solve.kernel.variants`, `vbi_mc.solve.precompile`). The wide variants, 1.8 times
-faster per profile, take one to several minutes each (217 s for a 64-lane one on 2 cores, 131-143 s
-for a 32-lane one): they are compiled only here,
+faster per profile, take one to several minutes each (217 s for a 64-lane one on 2 cores, 76-96 s
+for a 32-lane one, two side by side): they are compiled only here,
 by ``make bench`` (which runs this first), by the slow tests and by campaigns long enough to
 repay them. The variants compile side by side, one process per core, each running a few steps
 of a real passage, so that what it caches is exactly what a solve then loads.

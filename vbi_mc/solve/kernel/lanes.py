@@ -59,7 +59,8 @@ def compiled():
 # registers (32 of them on AVX-512, `vbi_mc.vector_width`), 32 lanes in 256-bit ones (16 on AVX2),
 # where a 64-lane row alone takes all of them. On this project's AVX2 machine
 # the 32-lane step ran 0-15 % faster than the 64-lane one in five interleaved runs (mean 7 %,
-# the same results to the last bit) and compiled in 131-143 s instead of 217-300 s.
+# the same results to the last bit); its variants compile in 76-96 s each, two side by side on
+# 2 cores, against 217-300 s for 64 lanes.
 WIDE = 64 if vector_width.PREFERRED else 32
 WIDTHS = (8, WIDE)   # the tile widths compiled
 # Where a step holds several tile rows at once (the six profile samples of one Hermite
