@@ -5,7 +5,7 @@ so every section prints ratios measured in the same run beside its timings, and 
 product rate of one core (a 2000 x 2000 dgemm) at the start and at the end.
 
 Sections (``python tests/bench.py [section ...]``): ``matmul``, ``single`` (P1: one smooth passage),
-``batch`` (P2: 256 profiles; 1 and 2 workers, the workers also over 4 batches in a row; peak memory;
+``batch`` (P2: 256 profiles; 1 and 2 workers; one worker and two in alternating rounds; peak memory;
 the largest change of any peak quantity against ``modes="all"``; flops per profile-step), ``memory``
 (the README's 64-profile example), ``campaign`` (run_unit against simulate for a moving-force
 campaign), ``profiles`` (track generation), ``ballasted`` (the ballasted track's cost per passage
@@ -30,6 +30,7 @@ import vbi_mc as vm  # noqa: E402
 
 PATHS = (("new", None), ("all", "all"))   # (label, modes)
 REPEAT = 4          # batches each of two workers solves in a row (P2)
+ROUNDS = 5          # alternations of one worker and two workers (P2)
 STATE = {}
 
 
@@ -171,13 +172,10 @@ def _half_in_worker(n, k, modes, start_at=None, repeat=1):
     return setup, start, time.time()
 
 
-def _two_workers_local(n, modes, repeat=1):
+def _two_workers_local(n, modes):
     """Wall time from the first worker's start of simulate to the last one's end, both started
     at the same moment after making their profiles: the solver on two cores, without sending
-    profiles (what `_two_workers` also counts) or waiting for the slower set-up. With
-    ``repeat`` > 1 each worker solves its half that many times in a row, as a campaign's
-    workers take batch after batch: the two are then rarely in the same part of a solve at
-    once, as they are when both start it together.
+    profiles (what `_two_workers` also counts) or waiting for the slower set-up.
 
     The warm-up solves a batch of the same size, so that each worker has loaded the compiled
     step of the same tile width before the timed call."""
@@ -185,10 +183,45 @@ def _two_workers_local(n, modes, repeat=1):
 
     with parallel_config(backend="loky", n_jobs=2, inner_max_num_threads=1):
         warm = Parallel()(delayed(_half_in_worker)(n, k, modes) for k in (0, 1))
-        start_at = time.time() + 1.5 * max(w[0] for w in warm) + 1.0
-        spans = Parallel()(delayed(_half_in_worker)(n, k, modes, start_at, repeat)
-                           for k in (0, 1))
-    return max(e for *_, e in spans) - min(s for _, s, _ in spans)
+        return _together(n, modes, warm)
+
+
+def _together(n, modes, warm, repeat=1):
+    """Both workers of the open pool make their half, wait for a common start and solve it
+    ``repeat`` times in a row: seconds per batch of n, from the first start to the last end."""
+    from joblib import Parallel, delayed
+
+    start_at = time.time() + 1.5 * max(w[0] for w in warm) + 1.0
+    spans = Parallel()(delayed(_half_in_worker)(n, k, modes, start_at, repeat) for k in (0, 1))
+    return (max(e for *_, e in spans) - min(s for _, s, _ in spans)) / repeat
+
+
+def _whole_in_worker(n, modes, repeat):
+    """The whole batch, made and solved ``repeat`` times in one worker: the seconds of each."""
+    args = _batch_setup(n)
+    return [_solve(args, modes)[0] for _ in range(repeat)]
+
+
+def _alternating(n, rounds=ROUNDS):
+    """One worker alone, then two together, in turns, in the same pool of two loky workers.
+
+    The machine's speed drifts by 10-30 % within minutes here, more than the two-worker loss
+    to be measured, so a ratio of two measurements taken minutes apart says more about the
+    drift than about the scaling. Each round times one worker solving all n profiles three
+    times (the other idle; the median of the three) and right after it both workers solving
+    their halves REPEAT times in a row (as a campaign's workers take batch after batch).
+    Returns the per-round (one worker, two workers) seconds per batch of n."""
+    from joblib import Parallel, delayed, parallel_config
+
+    out = []
+    with parallel_config(backend="loky", n_jobs=2, inner_max_num_threads=1):
+        warm = Parallel()(delayed(_half_in_worker)(n, k, None) for k in (0, 1))
+        Parallel()(delayed(_whole_in_worker)(n, None, 1) for _ in (0, 1))
+        for _ in range(rounds):
+            one = float(np.median(Parallel(n_jobs=1)(
+                delayed(_whole_in_worker)(n, None, 3) for _ in (0,))[0]))
+            out.append((one, _together(n, None, warm, REPEAT)))
+    return out
 
 
 def _peak_memory(fn):
@@ -218,7 +251,6 @@ def bench_batch():
         sec, kernel_s, table = min(runs, key=lambda r: r[0])
         rows[label] = dict(sec=sec, table=table, kernel=kernel_s, two=_two_workers(args, modes),
                            local=_two_workers_local(n, modes),
-                           batches=_two_workers_local(n, modes, REPEAT) / REPEAT,
                            peak=_peak_memory(lambda m=modes: _solve(args, m)))
     new, ref = rows["new"], rows["all"]
     change = convergence.relative_change(new["table"], ref["table"])
@@ -230,21 +262,29 @@ def bench_batch():
           "workers, 'made' has each make its")
     print("own from the seed (as a campaign's workers do), both started at once, from the first "
           "start to the last end.")
-    print(f"'x{REPEAT}': each worker makes its half and solves it {REPEAT} times in a row "
-          "(wall time from the first start to the last end, per batch of 256).")
     print(f"  {'path':<16}{'1 process':>12}{'passages/s':>12}{'2 sent':>10}{'passages/s':>12}"
-          f"{'2 made':>10}{'passages/s':>12}{'2 made x' + str(REPEAT):>12}{'passages/s':>12}"
-          f"{'peak MiB':>10}")
+          f"{'2 made':>10}{'passages/s':>12}{'peak MiB':>10}")
     for label, modes in PATHS:
         r = rows[label]
         print(f"  {label + ' (modes=' + str(modes) + ')':<16}{r['sec']:>10.2f} s"
               f"{n / r['sec']:>12.1f}{r['two']:>8.2f} s{n / r['two']:>12.1f}"
-              f"{r['local']:>8.2f} s{n / r['local']:>12.1f}{r['batches']:>10.2f} s"
-              f"{n / r['batches']:>12.1f}{r['peak'] / 2**20:>10.0f}")
+              f"{r['local']:>8.2f} s{n / r['local']:>12.1f}{r['peak'] / 2**20:>10.0f}")
     print(f"  ratio all / new: 1 process {ref['sec'] / new['sec']:.2f}, 2 workers sent "
-          f"{ref['two'] / new['two']:.2f}, made {ref['local'] / new['local']:.2f}, made "
-          f"x{REPEAT} {ref['batches'] / new['batches']:.2f}; 2 workers / 1 process (new): made "
-          f"{new['sec'] / new['local']:.2f}, made x{REPEAT} {new['sec'] / new['batches']:.2f}")
+          f"{ref['two'] / new['two']:.2f}, made {ref['local'] / new['local']:.2f}; 2 workers / "
+          f"1 process (new): made {new['sec'] / new['local']:.2f}")
+    rounds = _alternating(n)
+    print(f"Alternating (new), {len(rounds)} rounds in one pool of two loky workers: one worker "
+          "solving all 256 (median of 3), then")
+    print(f"both solving their halves {REPEAT} times in a row (per batch of 256, first start to "
+          "last end); passages/s:")
+    for k, (one, two) in enumerate(rounds):
+        print(f"  round {k + 1}: 1 worker {n / one:6.1f}, 2 workers {n / two:6.1f}, "
+              f"ratio {one / two:.2f}")
+    ones, twos = np.array(rounds).T
+    print(f"  median: 1 worker {n / np.median(ones):.1f}, 2 workers {n / np.median(twos):.1f}; "
+          f"ratio of the medians {np.median(ones) / np.median(twos):.2f}, median of the ratios "
+          f"{np.median(ones / twos):.2f} (range {np.min(ones / twos):.2f}-"
+          f"{np.max(ones / twos):.2f})")
     print(f"  largest change of any peak quantity, new against all: {100 * change.max():.3f} % "
           f"({change.idxmax()}); contact force {100 * change['contact_force_min_N']:.3f} %, "
           f"unloading {100 * change['unloading_ratio_max']:.3f} %")
