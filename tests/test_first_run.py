@@ -1,6 +1,7 @@
 """A campaign's first run: the compiled step's variants it needs, compiled ahead with a message."""
 
 import io
+import re
 
 import pytest
 
@@ -110,3 +111,66 @@ def test_the_eta_counts_the_work_left_not_the_passages(monkeypatch):
     bar.queue(4.0)                 # e.g. one slow task (3 units) and one fast (1 unit)
     bar.update(4, work=3.0)        # the slow one took 10 s: 1 unit left, 3.3 s
     assert "4/8 passages" in out.getvalue() and "ETA 00:03" in out.getvalue()
+
+
+# -------------------------------------------------------- the kernel's cache follows its sources
+
+
+def _touch(folder, names):
+    for name in names:
+        (folder / name).write_bytes(b"x")
+
+
+def test_a_changed_kernel_source_removes_the_kernels_cache_and_nothing_else(tmp_path):
+    from vbi_mc.solve.kernel import stale_cache
+
+    kernel_files = ["step.run_chunk-176.py311.nbi", "step.run_chunk-176.py311.1.nbc",
+                    "rows.channels-49.py311.nbi", "lanes.put-90.py311.1.nbc",
+                    "tile_products.gemm-30.py311.nbi"]
+    others = ["limits._filtfilt-237.py311.nbi", "step.cpython-311.pyc"]
+    _touch(tmp_path, kernel_files + others)
+    (tmp_path / stale_cache.DIGEST_FILE).write_text("old\n")
+    removed = stale_cache.drop_if_stale(tmp_path, "new")
+    assert sorted(p.name for p in removed) == sorted(kernel_files)
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(others + [stale_cache.DIGEST_FILE])
+    assert (tmp_path / stale_cache.DIGEST_FILE).read_text().strip() == "new"
+    # the same sources again: what was compiled since is kept
+    _touch(tmp_path, kernel_files)
+    assert stale_cache.drop_if_stale(tmp_path, "new") == []
+    assert all((tmp_path / n).exists() for n in kernel_files)
+    # a cache without a digest (written before the digest was kept) is not trusted
+    (tmp_path / stale_cache.DIGEST_FILE).unlink()
+    assert len(stale_cache.drop_if_stale(tmp_path, "new")) == len(kernel_files)
+
+
+def test_the_digest_changes_with_each_of_the_kernels_sources(tmp_path):
+    from vbi_mc.solve.kernel import stale_cache
+
+    names = {p.name for p in stale_cache.sources()}
+    assert {"step.py", "rows.py", "lanes.py", "tile_products.py", "vector_width.py"} <= names
+    # every module of the kernel that numba compiles is covered
+    compiled = re.compile(r"^@(jit|_lane|intrinsic|overload|numba)", re.MULTILINE)
+    jitted = {p.stem for p in stale_cache.KERNEL.glob("*.py") if compiled.search(p.read_text())}
+    assert {"step", "rows", "lanes", "tile_products"} <= jitted
+    assert jitted <= set(stale_cache.MODULES)
+    copies = []
+    for p in stale_cache.sources():
+        copy = tmp_path / p.name
+        copy.write_bytes(p.read_bytes())
+        copies.append(copy)
+    base = stale_cache.digest(copies)
+    assert base == stale_cache.digest(stale_cache.sources())
+    for copy in copies:
+        text = copy.read_bytes()
+        copy.write_bytes(text + b"\n# edited\n")
+        assert stale_cache.digest(copies) != base, copy.name
+        copy.write_bytes(text)
+
+
+def test_the_kernel_keeps_the_digest_of_its_sources_where_numba_caches_it():
+    from vbi_mc.solve.kernel import stale_cache
+
+    where = stale_cache.cache_dir_of(kernel.run_chunk)
+    assert where is not None
+    kept = (stale_cache.Path(where) / stale_cache.DIGEST_FILE).read_text().strip()
+    assert kept == stale_cache.digest(stale_cache.sources())
