@@ -428,3 +428,47 @@ def test_every_column_is_the_same_whatever_the_batch_and_the_histories_saved(tmp
     assert len(tables[0]) == 9
     for other in tables[1:]:
         _same(other, tables[0])
+
+
+def _worker_pids(keep):
+    """The pids that ran 8 tasks on two fresh loky workers, the second task of each holding
+    350 MB from then on (loky's leak check replaces a worker grown by 300 MB after its first
+    task); ``keep``: the tasks call `no_leak_restarts` as a campaign's tasks do."""
+    from joblib.externals.loky import get_reusable_executor
+
+    def task(hold_mb, pause_s):
+        import os
+        import sys
+        import time
+
+        import numpy as np
+
+        from vbi_mc.campaign import worker
+
+        if keep:
+            worker.no_leak_restarts()
+        if hold_mb:
+            sys.modules["vbi_mc.campaign.worker"].held_for_test = np.ones(hold_mb * 2**17)
+        time.sleep(pause_s)
+        return os.getpid()
+
+    ex = get_reusable_executor(max_workers=2, reuse=False)
+    try:
+        pids = []
+        for hold_mb, pause_s, n in ((0, 0.3, 2), (350, 1.2, 2), (0, 0.3, 4)):
+            pids += [f.result() for f in [ex.submit(task, hold_mb, pause_s) for _ in range(n)]]
+        return pids
+    finally:
+        ex.shutdown(wait=True, kill_workers=True)
+
+
+def test_campaign_workers_are_kept_when_their_memory_grows():
+    pytest.importorskip("psutil")          # loky checks for leaks only with psutil
+    import warnings
+
+    with warnings.catch_warnings(record=True):
+        warnings.simplefilter("always")
+        plain = _worker_pids(keep=False)
+    assert len(set(plain)) > 2             # the check this guards against is there
+    kept = _worker_pids(keep=True)
+    assert len(set(kept)) == 2

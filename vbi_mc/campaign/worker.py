@@ -189,13 +189,35 @@ def watch_parent(pid, poll_s=0.5):
     threading.Thread(target=watch, name="vbi-mc campaign watch", daemon=True).start()
 
 
+def no_leak_restarts():
+    """In a loky worker: keep the worker however much its memory has grown since its first task.
+
+    loky takes a worker whose memory has grown by 300 MB after its first task for a leaking one
+    and replaces it, with the warning "A worker stopped while some jobs were given to the
+    executor". A campaign's worker grows past that by design: its first task is `started`'s
+    pause, and the solves that follow load the compiled step and keep their last cases' coupling
+    matrices (`vbi_mc.solve.case_cache`). Each replacement threw those away, started a new
+    process and told the user of a leak there is not. What a worker holds is bounded instead by
+    the campaign's own count (`vbi_mc.campaign.memory`, checked when the file is loaded).
+    """
+    try:
+        from joblib.externals.loky import process_executor
+    except ImportError:
+        return
+    # read by the worker's loop after every task; a loky without it has no such check
+    if hasattr(process_executor, "_MAX_MEMORY_LEAK_SIZE"):
+        process_executor._MAX_MEMORY_LEAK_SIZE = float("inf")
+
+
 def started(pause_s):
     """A worker is up, with this module imported (a pause, so that each worker takes one)."""
+    no_leak_restarts()
     time.sleep(pause_s)
     return os.getpid()
 
 
 def tagged(i, campaign_pid, *args):
     """`run_task` in a worker watching the campaign process: (i, its result)."""
+    no_leak_restarts()
     watch_parent(campaign_pid)
     return i, run_task(*args)
