@@ -48,9 +48,11 @@ def test_the_variants_a_campaign_needs():
     camp, cases = _campaign()
     assert first_run.wanted(camp, cases, 8) == [(8, 1), (8, 2)]
     # the wide tiles only where they repay minutes of compiling
-    big = first_run.wanted(camp, cases, first_run.WIDE_PAYS_PASSAGES)
     wide = kernel.WIDE
+    big = first_run.wanted(camp, cases, first_run.WIDE_PAYS_PASSAGES[wide])
     assert big == [(8, 1), (8, 2), (wide, 1), (wide, 2)]
+    assert first_run.wanted(camp, cases, first_run.WIDE_PAYS_PASSAGES[wide] - 1) == [(8, 1),
+                                                                                   (8, 2)]
     camp, cases = _campaign(batch=16)                  # a batch that runs in 8-lane tiles
     assert (wide, 1) not in first_run.wanted(camp, cases, 10**6)
     camp, cases = _campaign(two=False)

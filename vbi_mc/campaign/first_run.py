@@ -7,11 +7,14 @@ processes, with a message saying so and how long it took, and the workers then l
 progress line's rate and ETA start after it.
 
 The wide tiles (`vbi_mc.solve.kernel.lanes.WIDE`: 32 or 64 lanes) are compiled only for
-campaigns long enough to repay them: they take one to several minutes to compile and save
-about 45 % of the solve per profile (8-lane tiles run 1.8 times slower,
-`vbi_mc.solve.kernel.lanes`), so at about 175 passages/s per process (``make bench``) they pay
-from roughly 100,000 passages on. Once compiled (here, or by ``python -m vbi_mc.warmup``) every
-campaign uses them.
+campaigns long enough to repay them. Measured on 2 AVX2 cores (2026-12-24), the default campaign
+(`campaigns/default.toml`, 2560 passages, two loky workers) ran at 64-66 passages/s in 8-lane
+tiles and 86/s in 32-lane ones, 3.7 ms less per passage, and its two 32-lane variants compiled
+side by side in 85 s: they pay from about 23,000 passages on, so from 30,000 they are compiled
+first. A 64-lane variant took 217-300 s to compile on the same machine; its saving on an
+AVX-512 machine was not measured, so for 64 lanes the threshold stays at 100,000, where it pays
+if the saving is the same as with 32 lanes. Once compiled (here, or by ``python -m
+vbi_mc.warmup``) every campaign uses them.
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ import time
 
 from vbi_mc.solve import kernel, precompile
 
-WIDE_PAYS_PASSAGES = 100_000
+WIDE_PAYS_PASSAGES = {32: 30_000, 64: 100_000}     # by the wide tiles' lanes
 ANNOUNCE_AFTER_S = 2.0   # loading cached variants takes about a second
 
 
@@ -38,8 +41,9 @@ def wanted(camp, cases, passages):
         tracks.append(2)
     widths = [8]
     # a batch too small for a wide tile runs in 8-lane tiles anyway
-    if kernel.tile_width(camp.batch_size) == kernel.WIDE and passages >= WIDE_PAYS_PASSAGES:
-        widths.append(kernel.WIDE)
+    wide = kernel.WIDE
+    if kernel.tile_width(camp.batch_size) == wide and passages >= WIDE_PAYS_PASSAGES[wide]:
+        widths.append(wide)
     return [(w, t) for w in widths for t in tracks]
 
 
