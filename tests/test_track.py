@@ -1,6 +1,7 @@
 """Track irregularity: PSD families, spectral generation and its statistics."""
 
 import math
+import types
 
 import numpy as np
 import pytest
@@ -166,6 +167,24 @@ def test_quality_index_is_the_band_standard_deviation():
     expected = math.sqrt(psd.SNCF().variance(lo, hi))
     assert q.shape == (100,)
     assert np.sqrt(np.mean(q**2)) == pytest.approx(expected, rel=0.03)
+
+
+@pytest.mark.parametrize("end", [900.0, 900.05])          # an even and an odd record
+@pytest.mark.parametrize("band", [(3.0, 25.0), (0.01, 25.0)])    # the second keeps Nyquist
+@pytest.mark.parametrize("white", [False, True])      # white noise: power up to Nyquist
+def test_quality_index_equals_the_filtered_records_standard_deviation(end, band, white):
+    prof = track.generate(psd.SNCF(), (0.0, end), n=5, seed=8)
+    if white:
+        noise = np.random.default_rng(1).standard_normal(prof.samples[0].shape)
+        prof = types.SimpleNamespace(samples=noise[None], dx=prof.dx)
+    r = prof.samples[0]
+    n = r.shape[0]
+    spec = np.fft.rfft(r - r.mean(axis=0), axis=0)
+    freq = np.fft.rfftfreq(n, prof.dx)
+    wavelength = 1.0 / np.where(freq > 0, freq, np.nan)
+    spec[~((wavelength > band[0]) & (wavelength <= band[1]))] = 0.0   # NaN: the mean, out
+    filtered = np.fft.irfft(spec, n=n, axis=0)
+    assert track.quality_index(prof, band) == pytest.approx(filtered.std(axis=0), rel=1e-12)
 
 
 def test_profile_longer_than_its_period_is_refused():

@@ -505,7 +505,10 @@ def quality_index(profile, band=EN13848_D1):
     """Standard deviation (m) of each profile in a wavelength band (default EN 13848 D1, 3-25 m).
 
     The record is band-passed with an ideal filter in the Fourier domain (the wavelengths
-    3 < λ <= 25 m kept, the mean removed); returns shape (B,).
+    3 < λ <= 25 m kept, the mean removed with the zero frequency); returns shape (B,). The
+    filtered record is not formed: by Parseval its variance is the band's share of the power of
+    the record's discrete Fourier transform, which saves the inverse transform (half the cost;
+    the record's length is rarely a fast FFT length).
     """
     lo, hi = _pair(band, "band")
     if not 0 < lo < hi:
@@ -513,13 +516,16 @@ def quality_index(profile, band=EN13848_D1):
                          "0 < shortest < longest (m)")
     r = profile.samples[0]
     n = r.shape[0]
-    spec = np.fft.rfft(r - r.mean(axis=0), axis=0)
+    spec = np.fft.rfft(r, axis=0)
     freq = np.fft.rfftfreq(n, profile.dx)               # cycles/m
     with np.errstate(divide="ignore"):
         wavelength = np.where(freq > 0, 1.0 / np.where(freq > 0, freq, 1.0), np.inf)
     keep = (wavelength > lo) & (wavelength <= hi)
-    spec[~keep] = 0.0
-    return np.fft.irfft(spec, n=n, axis=0).std(axis=0)
+    # each bin of a one-sided transform stands for two, but for the Nyquist bin of an even n
+    weight = np.where(keep, 2.0, 0.0)
+    if n % 2 == 0:
+        weight[-1] = 0.5 * weight[-1]
+    return np.sqrt(weight @ (spec.real**2 + spec.imag**2)) / n
 
 
 def welch_psd(profile, index=0, segment=None):
