@@ -358,7 +358,9 @@ class Spectrum:
         arg = self.omega[0] * h * np.arange(n_points)
         w_re, w_im = np.cos(arg) * m, np.sin(arg) * m      # carrier, with the FFT's 1/M undone
         out = np.empty((len(derivatives), n_points, batch))
-        block = 64
+        # 16 rows of a spectrum of ~20,000 points are 5 MB, within a shared cache: 64 rows ran 20 %
+        # slower (profiles of the default campaign), every row transformed alike either way
+        block = 16
         for b0 in range(0, batch, block):
             c = block_coefficients(b0, b0 + block)   # (b, N), the e^{iΩ_k x0} shift included
             for i, d in enumerate(derivatives):
