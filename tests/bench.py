@@ -112,7 +112,9 @@ def _solve(args, modes=None, table=False):
     from threadpoolctl import threadpool_limits
 
     from vbi_mc.assess import extract
+    from vbi_mc.campaign import worker
 
+    worker.no_leak_restarts()       # in a loky worker: kept, as a campaign's workers are
     bridge, passage, prof, points = args
     with threadpool_limits(limits=1):
         store = extract.channels_needed(bridge, points)
@@ -578,8 +580,10 @@ def _pieces(args, sizes, cached):
     """Seconds of simulate for the batch solved in pieces of ``sizes`` profiles, one after
     another in this process, with the case cache (`vbi_mc.solve.case_cache`) on or off and
     emptied first; and the chunks of coupling matrices it computed."""
+    from vbi_mc.campaign import worker
     from vbi_mc.solve import case_cache
 
+    worker.no_leak_restarts()
     os.environ[case_cache.ENV] = "1" if cached else "0"
     case_cache.reset()
     bridge, passage, prof, points = args
