@@ -7,6 +7,7 @@ import math
 import re
 import time
 import tracemalloc
+import warnings
 from pathlib import Path
 
 import pytest
@@ -370,6 +371,14 @@ def _library_calls():
         "loads and positions": (lambda: trains.moving_forces([1.0, 2.0], [0.0, 1.0, 2.0]),
                                 r"loads has 2 values but positions has 3"),
         "KTX cars 2.7": (lambda: trains.ktx(2.7), r"n_passenger must be an integer"),
+        "section stiffness overflows": (
+            lambda: vm.Bridge([1.0] * 4, [vm.Section(1.0, 1e300, 1.0)] * 4, [0.0, 4.0], 3e10,
+                              0.2, 2500.0),
+            r"sections\[0\]\.inertia = 1e\+300 makes E·I = inf"),
+        "section mass overflows": (
+            lambda: vm.Bridge([1.0] * 4, [vm.Section(1e299, 1.0, 1.0)] * 4, [0.0, 4.0], 3e10,
+                              0.2, 2500.0),
+            r"sections\[0\]\.area = 1e\+299 makes ρ·A \+ non-structural mass = 2\.5e\+302"),
     }
 
 
@@ -403,6 +412,22 @@ def test_a_stray_entry_in_a_huge_list_is_named_by_index_and_value(tmp_path):
     end = text.index("]", start) + 1
     message = refused(tmp_path, text[:start] + f"element_lengths_m = [{lengths}]" + text[end:])
     assert "at most 2000" in message and "item 5000 = 'x' is not a finite number" in message
+
+
+def test_finite_inputs_whose_products_overflow_are_refused_quietly(tmp_path):
+    """A lognormal of scale 0 and an inertia of 1e300 m⁴ are each refused in one line, naming
+    the field, without the NumPy or SciPy warnings their arithmetic used to print first."""
+    text = (ROOT / "campaigns" / "en1991_hslm.toml").read_text()
+    start = text.index("inertia_m4 = ")
+    end = text.index("\n", start)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        message = refused(tmp_path, text[:start] + "inertia_m4 = 1e300" + text[end:])
+        assert "[bridge]: sections[0].inertia = 1e+300 makes E·I = inf" in message
+        text = (ROOT / "campaigns" / "default.toml").read_text()
+        assert "s = 0.3, scale = 0.05" in text
+        message = refused(tmp_path, text.replace("s = 0.3, scale = 0.05", "s = 0.3, scale = 0"))
+        assert "damping_ratio" in message and "has no finite quantiles" in message
 
 
 def test_a_track_off_the_deck_is_warned_when_the_run_starts(tmp_path, capsys):

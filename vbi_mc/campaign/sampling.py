@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -64,8 +65,12 @@ def distribution(spec, where="distribution"):
                          "distribution (e.g. norm, lognorm, uniform, truncnorm, gumbel_r)")
     params = {k: v for k, v in spec.items() if k != "dist"}
     try:
-        frozen = family(**params)
-        q = frozen.ppf([0.001, 0.5, 0.999])
+        # parameters out of a family's domain (a zero scale, say) make scipy warn before it
+        # returns NaN quantiles; the NaN is what is reported, in one line below
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore", RuntimeWarning)
+            frozen = family(**params)
+            q = frozen.ppf([0.001, 0.5, 0.999])
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{where}: parameters {params!r} do not fit scipy.stats.{name}: "
                          f"{exc}") from None

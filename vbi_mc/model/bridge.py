@@ -32,6 +32,9 @@ SUPPORT_KINDS = {
 }
 
 _NODE_TOL = 1e-6  # m; supports and points must sit on nodes within this distance
+# a section's E·I, G·J or mass per length beyond this is a units mistake (a box girder's E·I is
+# about 1e12 N·m²), and it keeps 12·E·I/ℓ³ of elements down to a micrometre from overflowing
+_LARGEST_ENTRY = 1e200
 
 
 # Section field -> (unit of its key in a campaign file, required, what it is): the one list of
@@ -230,6 +233,7 @@ class Bridge:
         self.non_structural_mass = non_negative("non_structural_mass", non_structural_mass)
         self.non_structural_polar_mass = non_negative("non_structural_polar_mass",
                                                        non_structural_polar_mass)
+        self._check_products()
         if damping_model not in self.DAMPING_MODELS:
             raise ValueError(f"damping_model = {damping_model!r} is unknown: allowed "
                              f"{', '.join(self.DAMPING_MODELS)}")
@@ -326,6 +330,24 @@ class Bridge:
     @property
     def shear_modulus(self):
         return self.youngs_modulus / (2.0 * (1.0 + self.poisson_ratio))
+
+    def _check_products(self):
+        """Each finite input can still overflow in the element matrices (E·I of an inertia of
+        1e300 m⁴ is inf, and inf − inf a NaN in the assembly): refused here, by the field."""
+        for i, s in enumerate(self.sections):
+            products = (
+                ("inertia", s.inertia, "E·I", self.youngs_modulus * s.inertia),
+                ("torsion_constant", s.torsion_constant, "G·J",
+                 self.shear_modulus * s.torsion_constant),
+                ("area", s.area, "ρ·A + non-structural mass",
+                 s.mass_per_length(self.density) + self.non_structural_mass),
+                ("polar_inertia", s.polar_inertia, "ρ·Ip + non-structural polar mass",
+                 s.polar_mass_per_length(self.density) + self.non_structural_polar_mass))
+            for name, value, what, product in products:
+                if not math.isfinite(product) or product > _LARGEST_ENTRY:
+                    raise ValueError(f"sections[{i}].{name} = {value!r} makes {what} = "
+                                     f"{product:.6g}, beyond the {_LARGEST_ENTRY:.0e} the "
+                                     "element matrices can hold: check the section's units")
 
     @property
     def support_positions(self):
