@@ -32,9 +32,6 @@ SUPPORT_KINDS = {
 }
 
 _NODE_TOL = 1e-6  # m; supports and points must sit on nodes within this distance
-# a section's E·I, G·J or mass per length beyond this is a units mistake (a box girder's E·I is
-# about 1e12 N·m²), and it keeps 12·E·I/ℓ³ of elements down to a micrometre from overflowing
-_LARGEST_ENTRY = 1e200
 
 
 # Section field -> (unit of its key in a campaign file, required, what it is): the one list of
@@ -332,22 +329,16 @@ class Bridge:
         return self.youngs_modulus / (2.0 * (1.0 + self.poisson_ratio))
 
     def _check_products(self):
-        """Each finite input can still overflow in the element matrices (E·I of an inertia of
-        1e300 m⁴ is inf, and inf − inf a NaN in the assembly): refused here, by the field."""
+        """A finite input can overflow in the element matrices (E·I of 1e300 m⁴ is inf)."""
+        e, g, rho = self.youngs_modulus, self.shear_modulus, self.density
         for i, s in enumerate(self.sections):
-            products = (
-                ("inertia", s.inertia, "E·I", self.youngs_modulus * s.inertia),
-                ("torsion_constant", s.torsion_constant, "G·J",
-                 self.shear_modulus * s.torsion_constant),
+            elements.check_properties(f"sections[{i}]", (
+                ("inertia", s.inertia, "E·I", e * s.inertia),
+                ("torsion_constant", s.torsion_constant, "G·J", g * s.torsion_constant),
                 ("area", s.area, "ρ·A + non-structural mass",
-                 s.mass_per_length(self.density) + self.non_structural_mass),
+                 s.mass_per_length(rho) + self.non_structural_mass),
                 ("polar_inertia", s.polar_inertia, "ρ·Ip + non-structural polar mass",
-                 s.polar_mass_per_length(self.density) + self.non_structural_polar_mass))
-            for name, value, what, product in products:
-                if not math.isfinite(product) or product > _LARGEST_ENTRY:
-                    raise ValueError(f"sections[{i}].{name} = {value!r} makes {what} = "
-                                     f"{product:.6g}, beyond the {_LARGEST_ENTRY:.0e} the "
-                                     "element matrices can hold: check the section's units")
+                 s.polar_mass_per_length(rho) + self.non_structural_polar_mass)))
 
     @property
     def support_positions(self):

@@ -15,6 +15,21 @@ import numpy as np
 
 BENDING_DOFS = np.array([0, 1, 3, 4])
 TORSION_DOFS = np.array([2, 5])
+# E·I, G·J or a mass per length beyond this is a units slip (a box girder's E·I is about 1e12
+# N·m²); below it, 12·E·I/ℓ³ of elements down to a micrometre cannot overflow
+LARGEST_PROPERTY = 1e200
+
+
+def check_properties(where, properties):
+    """Refuse element properties that would overflow the element matrices (inf, and inf − inf
+    a NaN in the assembly): ``properties`` lists (field, its value, what it makes, that
+    product); a NaN product or one beyond LARGEST_PROPERTY raises a ValueError naming the
+    field of ``where``."""
+    for field, value, what, product in properties:
+        if not product <= LARGEST_PROPERTY:
+            raise ValueError(f"{where}.{field} = {value!r} makes {what} = {product:.6g}, beyond "
+                             f"the {LARGEST_PROPERTY:.0e} the element matrices can hold: check "
+                             "the section's units")
 
 
 def hermite(xi, length):
