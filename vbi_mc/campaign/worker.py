@@ -195,10 +195,12 @@ def no_leak_restarts():
     loky takes a worker whose memory has grown by 300 MB after its first task for a leaking one
     and replaces it, with the warning "A worker stopped while some jobs were given to the
     executor". A campaign's worker grows past that by design: its first task is `started`'s
-    pause, and the solves that follow load the compiled step and keep their last cases' coupling
-    matrices (`vbi_mc.solve.case_cache`). Each replacement threw those away, started a new
-    process and told the user of a leak there is not. What a worker holds is bounded instead by
-    the campaign's own count (`vbi_mc.campaign.memory`, checked when the file is loaded).
+    pause (loky measures the worker after it and checks only after later tasks, which all come
+    through `tagged`), and the solves that follow load the compiled step and keep their last
+    cases' coupling matrices (`vbi_mc.solve.case_cache`). Each replacement threw those away,
+    started a new process and told the user of a leak there is not. What a worker holds is
+    bounded instead by the campaign's own count (`vbi_mc.campaign.memory`, checked when the
+    file is loaded).
     """
     try:
         from joblib.externals.loky import process_executor
@@ -211,7 +213,6 @@ def no_leak_restarts():
 
 def started(pause_s):
     """A worker is up, with this module imported (a pause, so that each worker takes one)."""
-    no_leak_restarts()
     time.sleep(pause_s)
     return os.getpid()
 
