@@ -220,8 +220,9 @@ def _alternating(n, rounds=ROUNDS):
         warm = Parallel()(delayed(_half_in_worker)(n, k, None) for k in (0, 1))
         Parallel()(delayed(_whole_in_worker)(n, None, 1) for _ in (0, 1))
         for _ in range(rounds):
-            one = float(np.median(Parallel(n_jobs=1)(
-                delayed(_whole_in_worker)(n, None, 3) for _ in (0,))[0]))
+            # one task in the pool of two (n_jobs=1 would run it in this process)
+            one = float(np.median(Parallel()(delayed(_whole_in_worker)(n, None, 3)
+                                             for _ in (0,))[0]))
             out.append((one, _together(n, None, warm, REPEAT)))
     return out
 
