@@ -204,6 +204,38 @@ def _whole_in_worker(n, modes, repeat):
     return [_solve(args, modes)[0] for _ in range(repeat)]
 
 
+def _products(count, start_at=None):
+    """The machine's reference load: ``count`` products of two 128 x 128 matrices on one
+    thread (their 384 KB stay in a core's own 1 MB L2 here, so nothing is shared between two
+    such workers but the machine itself), from ``start_at`` (wall clock) when given: (start,
+    end)."""
+    from threadpoolctl import threadpool_limits
+
+    a = np.random.default_rng(0).random((128, 128))
+    c = np.empty_like(a)
+    while start_at is not None and time.time() < start_at:
+        time.sleep(1e-3)
+    start = time.time()
+    with threadpool_limits(limits=1):
+        for _ in range(count):
+            np.matmul(a, a, out=c)
+    return start, time.time()
+
+
+def _products_scaling(count):
+    """One worker of the open pool doing ``count`` products alone, then both doing ``count``
+    each, started together: (seconds alone, seconds for both from first start to last end)."""
+    from joblib import Parallel, delayed
+
+    (s, e), = Parallel()(delayed(_products)(count) for _ in (0,))
+    start_at = time.time() + 0.5
+    spans = Parallel()(delayed(_products)(count, start_at) for _ in (0, 1))
+    return e - s, max(e for _, e in spans) - min(s for s, _ in spans)
+
+
+PRODUCTS = 15_000     # about 1.5 s of one core here
+
+
 def _alternating(n, rounds=ROUNDS):
     """One worker alone, then two together, in turns, in the same pool of two loky workers.
 
@@ -211,20 +243,26 @@ def _alternating(n, rounds=ROUNDS):
     to be measured, so a ratio of two measurements taken minutes apart says more about the
     drift than about the scaling. Each round times one worker solving all n profiles three
     times (the other idle; the median of the three) and right after it both workers solving
-    their halves REPEAT times in a row (as a campaign's workers take batch after batch).
-    Returns the per-round (one worker, two workers) seconds per batch of n."""
+    their halves REPEAT times in a row (as a campaign's workers take batch after batch); then
+    the same for the machine's reference load (`_products`), which shares no data between the
+    workers: its ratio is what two cores of this machine give a load that scales perfectly in
+    principle. Returns per round (one worker, two workers) seconds per batch of n and the
+    reference's two-worker ratio."""
     from joblib import Parallel, delayed, parallel_config
 
-    out = []
+    out, reference = [], []
     with parallel_config(backend="loky", n_jobs=2, inner_max_num_threads=1):
         warm = Parallel()(delayed(_half_in_worker)(n, k, None) for k in (0, 1))
         Parallel()(delayed(_whole_in_worker)(n, None, 1) for _ in (0, 1))
+        Parallel()(delayed(_products)(PRODUCTS // 10) for _ in (0, 1))
         for _ in range(rounds):
             # one task in the pool of two (n_jobs=1 would run it in this process)
             one = float(np.median(Parallel()(delayed(_whole_in_worker)(n, None, 3)
                                              for _ in (0,))[0]))
             out.append((one, _together(n, None, warm, REPEAT)))
-    return out
+            alone, both = _products_scaling(PRODUCTS)
+            reference.append(2 * alone / both)
+    return out, reference
 
 
 def _peak_memory(fn):
@@ -275,19 +313,25 @@ def bench_batch():
     print(f"  ratio all / new: 1 process {ref['sec'] / new['sec']:.2f}, 2 workers sent "
           f"{ref['two'] / new['two']:.2f}, made {ref['local'] / new['local']:.2f}; 2 workers / "
           f"1 process (new): made {new['sec'] / new['local']:.2f}")
-    rounds = _alternating(n)
+    rounds, reference = _alternating(n)
     print(f"Alternating (new), {len(rounds)} rounds in one pool of two loky workers: one worker "
           "solving all 256 (median of 3), then")
     print(f"both solving their halves {REPEAT} times in a row (per batch of 256, first start to "
-          "last end); passages/s:")
-    for k, (one, two) in enumerate(rounds):
+          "last end); passages/s. Then, as the")
+    print(f"machine's reference, {PRODUCTS} products of 128 x 128 matrices (in a core's own L2) "
+          "by one worker and by both at once:")
+    print("the two-worker ratio this machine gives a load that shares nothing.")
+    for k, ((one, two), ref) in enumerate(zip(rounds, reference, strict=True)):
         print(f"  round {k + 1}: 1 worker {n / one:6.1f}, 2 workers {n / two:6.1f}, "
-              f"ratio {one / two:.2f}")
+              f"ratio {one / two:.2f}; reference ratio {ref:.2f}")
     ones, twos = np.array(rounds).T
+    ratios, reference = ones / twos, np.array(reference)
     print(f"  median: 1 worker {n / np.median(ones):.1f}, 2 workers {n / np.median(twos):.1f}; "
           f"ratio of the medians {np.median(ones) / np.median(twos):.2f}, median of the ratios "
-          f"{np.median(ones / twos):.2f} (range {np.min(ones / twos):.2f}-"
-          f"{np.max(ones / twos):.2f})")
+          f"{np.median(ratios):.2f} (range {np.min(ratios):.2f}-{np.max(ratios):.2f})")
+    print(f"  reference: median ratio {np.median(reference):.2f} (range {np.min(reference):.2f}-"
+          f"{np.max(reference):.2f}); P2's ratio over the reference's, median of the rounds "
+          f"{np.median(ratios / reference):.2f}")
     print(f"  largest change of any peak quantity, new against all: {100 * change.max():.3f} % "
           f"({change.idxmax()}); contact force {100 * change['contact_force_min_N']:.3f} %, "
           f"unloading {100 * change['unloading_ratio_max']:.3f} %")
