@@ -7,13 +7,13 @@ product rate of one core (a 2000 x 2000 dgemm) at the start and at the end.
 Sections (``python tests/bench.py [section ...]``): ``matmul``, ``single`` (P1: one smooth
 passage), ``batch`` (P2: 256 profiles; 1 and 2 workers; one worker and two in alternating rounds,
 each round also timing the machine's own two-worker ratio on matrix products that share nothing;
-peak memory; the largest change of any peak quantity against ``modes="all"``; flops per profile-
-step), ``memory`` (the README's 64-profile example), ``campaign`` (run_unit against simulate for a
-moving-force campaign), ``profiles`` (track generation), ``ballasted`` (the ballasted track's cost
-per passage beside the rigid track's, linearised and separating Hertz contact), ``moving_force``
-(the EN 1991-2 case solved mode by mode against today's Newmark stepping of moving forces),
-``reuse`` (the case cache on and off: P2 in batches of 64 in one process and on two workers, a
-subset level).
+peak memory; the largest change of any peak quantity against ``modes="all"``; flops per
+profile-step), ``memory`` (the README's 64-profile example), ``campaign`` (run_unit against
+simulate for a moving-force campaign), ``profiles`` (track generation), ``ballasted`` (the
+ballasted track's cost per passage beside the rigid track's, linearised and separating Hertz
+contact), ``moving_force`` (the EN 1991-2 case solved mode by mode against today's Newmark stepping
+of moving forces), ``reuse`` (the case cache on and off: P2 in batches of 64 in one process and on
+two workers, a subset level).
 """
 
 from __future__ import annotations
