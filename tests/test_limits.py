@@ -21,6 +21,28 @@ def test_lowpass_removes_50_hz_and_keeps_5_hz():
     assert np.std(limits.lowpass(fast, dt, 30.0)[core]) < 0.02 * np.std(fast)
 
 
+@pytest.mark.parametrize("block", [limits._BLOCK, 3, 64])
+def test_the_compiled_filter_is_scipys_sosfiltfilt_to_the_last_bit(block, monkeypatch):
+    """Every column filtered alone by scipy.signal.sosfiltfilt, also where the columns have
+    lengths of their own (the rest of a column holds its last value), for blocks of columns
+    that do and do not divide the batch."""
+    import scipy.signal
+
+    monkeypatch.setattr(limits, "_BLOCK", block)
+    rng = np.random.default_rng(7)
+    x = rng.standard_normal((1500, 37)).cumsum(axis=0)
+    lengths = rng.integers(200, 1501, size=37)
+    lengths[:3] = (1500, 55, 28)            # the whole record, near and at the padding's limit
+    for order, cutoff in ((8, 48.0), (4, 30.0)):
+        sos = scipy.signal.butter(order, cutoff / 500.0, output="sos")
+        out = limits.lowpass(x, 1e-3, cutoff, order)
+        np.testing.assert_array_equal(out, scipy.signal.sosfiltfilt(sos, x, axis=0))
+        cut = limits.lowpass(x, 1e-3, cutoff, order, lengths=lengths)
+        for b, n in enumerate(lengths):
+            np.testing.assert_array_equal(cut[:n, b], scipy.signal.sosfiltfilt(sos, x[:n, b]))
+            assert np.all(cut[n:, b] == cut[n - 1, b])
+
+
 def test_twist_of_a_pure_torsional_rotation_is_phi_times_gauge():
     phi = 2.0e-4
     assert limits.cross_level(phi) == pytest.approx(phi * 1.435, rel=1e-15)
