@@ -13,7 +13,7 @@ simulate for a moving-force campaign), ``profiles`` (track generation), ``ballas
 ballasted track's cost per passage beside the rigid track's, linearised and separating Hertz
 contact), ``moving_force`` (the EN 1991-2 case solved mode by mode against today's Newmark stepping
 of moving forces), ``reuse`` (the case cache on and off: P2 in batches of 64 in one process and on
-two workers, a subset level).
+two workers, a subset level), ``deck_filter`` (the deck acceleration's filter against scipy's).
 """
 
 from __future__ import annotations
@@ -691,6 +691,28 @@ def bench_reuse():
               f"{t_on:>10.2f} s{passages / t_on:>8.1f}{b_on:>8}{t_off / t_on:>9.2f}x")
 
 
+def bench_deck_filter():
+    """The deck acceleration's zero-phase filter (`vbi_mc.assess.limits.deck_filter`) against
+    scipy.signal.sosfiltfilt of the same batch, the numbers being the same to the last bit."""
+    import scipy.signal
+
+    from vbi_mc.assess import limits
+
+    rng = np.random.default_rng(3)
+    dt, f_max = 1e-3, 30.0
+    sos, _ = limits._butter(limits.DECK_FILTER_ORDER,
+                            limits.DECK_FILTER_FACTOR * f_max / (0.5 / dt))
+    print(f"deck filter (order {limits.DECK_FILTER_ORDER}, zero phase) of a batch of "
+          "histories, compiled against scipy.signal.sosfiltfilt (axis 0), best of 5:")
+    for steps, columns in ((7200, 64), (3000, 100)):
+        x = rng.standard_normal((steps, columns))
+        ours, _ = best(lambda x=x: limits.deck_filter(x, dt, f_max), repeat=5)
+        ref, _ = best(lambda x=x: scipy.signal.sosfiltfilt(sos, x, axis=0), repeat=5)
+        print(f"  {columns} histories of {steps} steps: {1e3 * ours:6.2f} ms "
+              f"({1e6 * ours / columns:5.1f} us each), scipy {1e3 * ref:6.2f} ms: "
+              f"{ref / ours:4.1f} x faster")
+
+
 def pd_concat(frames):
     import pandas as pd
 
@@ -700,12 +722,12 @@ def pd_concat(frames):
 SECTIONS = {"matmul": bench_matmul, "single": bench_single_passage, "batch": bench_batch,
             "memory": bench_memory, "campaign": bench_campaign, "profiles": bench_profiles,
             "ballasted": bench_ballasted, "moving_force": bench_moving_force,
-            "reuse": bench_reuse}
+            "reuse": bench_reuse, "deck_filter": bench_deck_filter}
 
 
 def main(argv):
     names = argv or ["matmul", "single", "batch", "memory", "campaign", "profiles", "ballasted",
-                     "moving_force", "reuse", "matmul"]
+                     "moving_force", "reuse", "deck_filter", "matmul"]
     for name in names:
         SECTIONS[name]()
         print()
