@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 import scipy.fft
 
@@ -366,9 +367,21 @@ class Spectrum:
             for i, d in enumerate(derivatives):
                 spec = np.zeros((c.shape[0], m), dtype=complex)
                 spec[:, :self.n_terms] = c * (1j * self.omega) ** d
-                z = scipy.fft.ifft(spec, axis=1, workers=1, overwrite_x=True)[:, :n_points]
-                out[i, :, b0:b0 + block] = (z.real * w_re - z.imag * w_im).T
+                z = scipy.fft.ifft(spec, axis=1, workers=1, overwrite_x=True)
+                _carrier(z, w_re, w_im, out[i], b0)
         return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _carrier(z, w_re, w_im, out, b0):
+    """out[j, b0 + b] = Re(w_j·z[b, j]) for the rows j of out: the carrier applied and the block
+    written in the profiles' layout in one pass (numpy took three temporaries and a transposed
+    copy, a fifth of a profile's cost)."""
+    for j in range(out.shape[0]):
+        wr, wi = w_re[j], w_im[j]
+        for b in range(z.shape[0]):
+            v = z[b, j]
+            out[j, b0 + b] = v.real * wr - v.imag * wi
 
 
 def _pair(values, name):
