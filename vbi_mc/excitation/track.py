@@ -362,11 +362,15 @@ class Spectrum:
         # 16 rows of a spectrum of ~20,000 points are 5 MB, within a shared cache: 64 rows ran 20 %
         # slower (profiles of the default campaign), every row transformed alike either way
         block = 16
+        # one spectrum buffer for all: the transform may overwrite it, so its tail is zeroed
+        # again each time, which costs less than a fresh allocation's page faults
+        buffer = np.empty((block, m), dtype=complex)
         for b0 in range(0, batch, block):
             c = block_coefficients(b0, b0 + block)   # (b, N), the e^{iΩ_k x0} shift included
+            spec = buffer[:c.shape[0]]
             for i, d in enumerate(derivatives):
-                spec = np.zeros((c.shape[0], m), dtype=complex)
                 spec[:, :self.n_terms] = c * (1j * self.omega) ** d
+                spec[:, self.n_terms:] = 0.0
                 z = scipy.fft.ifft(spec, axis=1, workers=1, overwrite_x=True)
                 _carrier(z, w_re, w_im, out[i], b0)
         return out
