@@ -196,8 +196,9 @@ def lowpass(history, dt, cutoff_hz, order=4, lengths=None):
     return out.reshape(x.shape)
 
 
-# histories filtered together: 32 lanes of independent recurrences ran 1.3-2.4 times faster per
-# history than 8 (records of 1,000-12,000 steps); 64 spill AVX2's 16 vector registers
+# histories filtered together: 32 lanes of independent recurrences ran 1.8-2.4 times faster per
+# history than 8 (records of 1,000-12,000 steps, AVX2); 64 lanes' 128 state values do not fit
+# in AVX2's 16 vector registers and ran slower than 16 lanes
 _BLOCK = 32
 
 
