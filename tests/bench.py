@@ -160,6 +160,18 @@ def _two_workers(args, modes):
         return time.perf_counter() - t0          # includes sending the profiles to the workers
 
 
+def _wait_until(start_at):
+    """Sleep until the wall-clock time ``start_at`` (None: return at once): how the workers of a
+    two-worker timing start together."""
+    while start_at is not None and time.time() < start_at:
+        time.sleep(1e-3)
+
+
+def _span(spans):
+    """Seconds from the first start to the last end of (..., start, end) spans."""
+    return max(sp[-1] for sp in spans) - min(sp[-2] for sp in spans)
+
+
 def _half_in_worker(n, k, modes, start_at=None, repeat=1):
     """One worker's half of the batch, its profiles made in the worker as a campaign's worker
     makes them (from the seed), solved ``repeat`` times back to back from ``start_at`` (wall
@@ -168,8 +180,7 @@ def _half_in_worker(n, k, modes, start_at=None, repeat=1):
     bridge, passage, prof, points = _batch_setup(n)
     half = (bridge, passage, prof[list(range(k, n, 2))], points)
     setup = time.time() - t0
-    while start_at is not None and time.time() < start_at:
-        time.sleep(1e-3)
+    _wait_until(start_at)
     start = time.time()
     for _ in range(repeat):
         _solve(half, modes)
@@ -197,7 +208,7 @@ def _together(n, modes, warm, repeat=1):
 
     start_at = time.time() + 1.5 * max(w[0] for w in warm) + 1.0
     spans = Parallel()(delayed(_half_in_worker)(n, k, modes, start_at, repeat) for k in (0, 1))
-    return (max(e for *_, e in spans) - min(s for _, s, _ in spans)) / repeat
+    return _span(spans) / repeat
 
 
 def _whole_in_worker(n, modes, repeat):
@@ -215,8 +226,7 @@ def _products(count, start_at=None):
 
     a = np.random.default_rng(0).random((128, 128))
     c = np.empty_like(a)
-    while start_at is not None and time.time() < start_at:
-        time.sleep(1e-3)
+    _wait_until(start_at)
     start = time.time()
     with threadpool_limits(limits=1):
         for _ in range(count):
@@ -232,7 +242,7 @@ def _products_scaling(count):
     (s, e), = Parallel()(delayed(_products)(count) for _ in (0,))
     start_at = time.time() + 0.5
     spans = Parallel()(delayed(_products)(count, start_at) for _ in (0, 1))
-    return e - s, max(e for _, e in spans) - min(s for s, _ in spans)
+    return e - s, _span(spans)
 
 
 PRODUCTS = 15_000     # about 1.5 s of one core here
